@@ -1,0 +1,109 @@
+"""`Motion`: a pose sequence on our skeleton for one body, and its npz file format.
+
+Motion npz fields: ``pose`` (T, 75) float, ``fps`` scalar, ``height`` scalar (m), ``mass`` scalar (kg),
+optional ``segment_scale`` (24,), optional ``joint_offsets`` (24, 3), optional ``name`` (str),
+``format`` = "embodied-pose-motion", ``version`` = 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from embodied_pose.body import Body, check_pose, joint_positions, keypoints_from_joints
+
+MOTION_FORMAT = "embodied-pose-motion"
+
+
+class MotionError(ValueError):
+    """A motion file or array is malformed."""
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """pose (T, 75) on `body`, sampled at `fps` frames per second."""
+
+    pose: np.ndarray
+    fps: float
+    body: Body
+    name: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        pose = np.asarray(self.pose, dtype=float)
+        if pose.ndim != 2:
+            raise MotionError(f"Motion.pose must be (T, 75), got shape {pose.shape}")
+        object.__setattr__(self, "pose", check_pose(pose, "Motion.pose"))
+        if not np.isfinite(self.fps) or self.fps <= 0:
+            raise MotionError(f"Motion.fps must be positive, got {self.fps}")
+        object.__setattr__(self, "fps", float(self.fps))
+
+    def __len__(self) -> int:
+        return len(self.pose)
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds."""
+        return len(self.pose) / self.fps
+
+    def joints(self) -> np.ndarray:
+        """World joint positions. -> (T, 24, 3)"""
+        return joint_positions(self.body, self.pose)
+
+    def keypoints(self) -> np.ndarray:
+        """The 12 observation keypoints in 3D. -> (T, 12, 3)"""
+        return keypoints_from_joints(self.joints())
+
+    def slice(self, start: int, stop: int | None = None) -> Motion:
+        """Frames start..stop as a new Motion."""
+        return Motion(self.pose[start:stop], self.fps, self.body, self.name, dict(self.meta))
+
+    def save(self, path: str | Path) -> None:
+        """Write the motion npz described in the module docstring."""
+        fields = {
+            "format": np.array(MOTION_FORMAT), "version": np.array(1), "pose": self.pose,
+            "fps": np.array(self.fps), "height": np.array(self.body.height),
+            "mass": np.array(self.body.mass), "name": np.array(self.name),
+        }
+        if self.body.segment_scale is not None:
+            fields["segment_scale"] = self.body.segment_scale
+        if self.body.joint_offsets is not None:
+            fields["joint_offsets"] = self.body.joint_offsets
+        np.savez_compressed(Path(path), **fields)
+
+
+def body_from_npz(data: dict | np.lib.npyio.NpzFile, path: str | Path) -> Body:
+    """Rebuild the Body stored in a motion or result npz (height, mass, optional scales)."""
+    for key in ("height", "mass"):
+        if key not in data:
+            raise MotionError(f"{path}: field {key!r} is missing")
+    return Body(
+        float(data["height"]), float(data["mass"]),
+        segment_scale=data["segment_scale"] if "segment_scale" in data else None,
+        joint_offsets=data["joint_offsets"] if "joint_offsets" in data else None,
+    )
+
+
+def load_motion(path: str | Path) -> Motion:
+    """Read a motion npz written by `Motion.save`. Raises MotionError naming the file and field."""
+    path = Path(path)
+    if not path.is_file():
+        raise MotionError(f"{path}: no such motion file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except Exception as exc:  # numpy raises several types for non-npz input
+        raise MotionError(f"{path}: not an npz file ({exc})") from exc
+    with data:
+        if "pose" not in data:
+            raise MotionError(f"{path}: field 'pose' is missing (fields: {', '.join(data.files)})")
+        if "fps" not in data:
+            raise MotionError(f"{path}: field 'fps' is missing")
+        try:
+            return Motion(
+                pose=data["pose"], fps=float(data["fps"]), body=body_from_npz(data, path),
+                name=str(data["name"]) if "name" in data else path.stem,
+            )
+        except ValueError as exc:
+            raise MotionError(f"{path}: {exc}") from exc
