@@ -22,6 +22,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from embodied_pose.body.rotations import elementary_rotation, matrix_to_quaternion, quaternion_to_matrix
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -39,63 +41,18 @@ class SceneError(ValueError):
 
 
 def quat_to_matrix(quat: np.ndarray | tuple[float, ...]) -> np.ndarray:
-    """Rotation matrix of a unit quaternion.
-
-    Args:
-        quat: (4,) quaternion (w, x, y, z), assumed unit norm.
-
-    Returns:
-        (3, 3) rotation matrix R with ``x_world = R @ x_local``.
-    """
-    w, x, y, z = (float(v) for v in quat)
-    return np.array(
-        [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-        ]
-    )
+    """(4,) unit quaternion (w, x, y, z) -> (3, 3) rotation with ``x_world = R @ x_local``."""
+    return quaternion_to_matrix(np.asarray(quat, dtype=np.float64))
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternion of a rotation matrix (Shepperd's method), with w >= 0.
-
-    Args:
-        rot: (3, 3) rotation matrix.
-
-    Returns:
-        (4,) quaternion (w, x, y, z).
-    """
-    m = np.asarray(rot, dtype=np.float64)
-    trace = m[0, 0] + m[1, 1] + m[2, 2]
-    if trace > 0.0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
-        s = 2.0 * math.sqrt(max(1.0 + m[0, 0] - m[1, 1] - m[2, 2], 1e-300))
-        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-    elif m[1, 1] >= m[2, 2]:
-        s = 2.0 * math.sqrt(max(1.0 + m[1, 1] - m[0, 0] - m[2, 2], 1e-300))
-        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(max(1.0 + m[2, 2] - m[0, 0] - m[1, 1], 1e-300))
-        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    quat = np.asarray(q)
-    quat /= np.linalg.norm(quat)
-    return -quat if quat[0] < 0.0 else quat
+    """(3, 3) rotation -> (4,) unit quaternion (w, x, y, z) with w >= 0."""
+    return matrix_to_quaternion(rot)
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:
-    """Rotation about the world z axis.
-
-    Args:
-        yaw: angle in radians (counter-clockwise seen from above).
-
-    Returns:
-        (3, 3) rotation matrix.
-    """
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    """Rotation by `yaw` radians about the world z axis (counter-clockwise seen from above). -> (3, 3)"""
+    return elementary_rotation("z", np.asarray(float(yaw)))
 
 
 def frame_with_z_axis(axis: np.ndarray) -> np.ndarray:
