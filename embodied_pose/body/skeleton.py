@@ -120,6 +120,7 @@ _BODY_SEGMENT = {
     20: ("hand", 0.6), 21: ("hand", 0.6), 22: ("hand", 0.4), 23: ("hand", 0.4),
 }
 _TRUNK_BODIES = (0, 3, 6, 9, 12, 13, 14, 15)
+_FOOT_BODIES = (7, 8, 10, 11)
 
 MIN_HEIGHT, MAX_HEIGHT = 1.0, 2.5
 REFERENCE_BMI = 22.5  # kg / m^2, the body mass used when none is given
@@ -236,7 +237,8 @@ class Body:
             else:
                 a[j] = np.asarray(p) * length_scale
                 b[j] = (rest[int(q[5:])] - rest[j]) if isinstance(q, str) else np.asarray(q) * length_scale
-            r[j] = rad * self._width_scale
+            # feet keep their height-only radius so a heavy body's soles stay on the floor at rest
+            r[j] = rad * (self.height if j in _FOOT_BODIES else self._width_scale)
         return a, b, r
 
     # ----------------------------------------------------------------- mass properties

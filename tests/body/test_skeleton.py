@@ -45,8 +45,13 @@ def test_segment_scale_lengthens_one_segment_only():
     np.testing.assert_allclose(np.delete(long.offsets, 4, axis=0), np.delete(base.offsets, 4, axis=0))
 
 
-def test_heavier_body_has_thicker_capsules():
-    assert Body(1.75, 95.0).capsules[2][1] > Body(1.75, 60.0).capsules[2][1]
+def test_heavier_body_has_thicker_capsules_but_stands_on_the_floor():
+    heavy, light = Body(1.95, 110.0), Body(1.75, 60.0)
+    assert heavy.capsules[2][1] / 1.95 > light.capsules[2][1] / 1.75
+    a, b, r = heavy.capsules
+    rest = heavy.rest_joints
+    lowest = min(min(rest[j, 2] + a[j, 2], rest[j, 2] + b[j, 2]) - r[j] for j in range(24))
+    assert lowest == pytest.approx(0.0, abs=0.005)
 
 
 @pytest.mark.parametrize(
