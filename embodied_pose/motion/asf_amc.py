@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.motion.skeletal import Y_UP_TO_Z_UP, MotionFileError, SkeletalMotion, standing_height
 
 __all__ = ["AsfBone", "AsfSkeleton", "AmcFrames", "read_asf", "read_amc", "read_asf_amc", "euler_matrix"]
@@ -49,15 +50,7 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 
 def _axis_rotations(axis: int, angles_rad: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotations about x (0), y (1) or z (2) for angles (N,) in radians."""
-    c, s = np.cos(angles_rad), np.sin(angles_rad)
-    R = np.zeros((angles_rad.shape[0], 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R[:, axis, axis] = 1.0
-    R[:, i, i] = c
-    R[:, j, j] = c
-    R[:, i, j] = -s
-    R[:, j, i] = s
-    return R
+    return elementary_rotation("xyz"[axis], angles_rad)
 
 
 def euler_matrix(angles_rad: np.ndarray, order: str) -> np.ndarray:

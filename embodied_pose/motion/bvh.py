@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.motion.skeletal import (
     UNIT_SCALES,
     Y_UP_TO_Z_UP,
@@ -365,16 +366,7 @@ def _parse_hierarchy(path: str, lines: list[str], hier_idx: int, motion_idx: int
 
 def _axis_rotations(axis: int, angles_deg: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotation matrices about x (0), y (1) or z (2) for angles (N,) in degrees."""
-    a = np.deg2rad(angles_deg)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros((a.shape[0], 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R[:, axis, axis] = 1.0
-    R[:, i, i] = c
-    R[:, j, j] = c
-    R[:, i, j] = -s
-    R[:, j, i] = s
-    return R
+    return elementary_rotation("xyz"[axis], np.deg2rad(angles_deg))
 
 
 def bvh_forward_kinematics(skel: BvhSkeleton, frames: np.ndarray | slice | None = None) -> np.ndarray:
