@@ -176,7 +176,7 @@ def test_foot_skating_hand_computed():
     joints[:, 11] = [[0.5, 0.5, 0.0], [0.5, 0.5, 0.05], [0.5, 0.5, 0.0]]
     assert foot_skating(joints).contacts == 3
     np.testing.assert_allclose(foot_skating(joints).mean, 10.0 / 3)
-    assert foot_skating(np.ones((4, 24, 3))).mean == 0.0
+    assert np.isnan(foot_skating(np.ones((4, 24, 3))).mean)  # feet 1 m up: no contact at all
 
 
 def test_contact_heights_follow_the_body():

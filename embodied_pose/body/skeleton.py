@@ -121,6 +121,8 @@ _BODY_SEGMENT = {
 }
 _TRUNK_BODIES = (0, 3, 6, 9, 12, 13, 14, 15)
 _FOOT_BODIES = (7, 8, 10, 11)
+_LEFT_FOOT_CHAIN = (1, 4, 7, 10)
+_RIGHT_FOOT_CHAIN = (2, 5, 8, 11)
 
 MIN_HEIGHT, MAX_HEIGHT = 1.0, 2.5
 REFERENCE_BMI = 22.5  # kg / m^2, the body mass used when none is given
@@ -201,8 +203,17 @@ class Body:
             off = rest.copy()
             off[1:] = rest[1:] - rest[PARENTS[1:]]
         if self.segment_scale is not None:
+            unscaled_foot = self._chain_height(off, _LEFT_FOOT_CHAIN), self._chain_height(off, _RIGHT_FOOT_CHAIN)
             off[1:] *= self.segment_scale[1:, None]
+            # keep the lower foot joint at its unscaled height, so the rest pose still stands on the floor
+            scaled_foot = self._chain_height(off, _LEFT_FOOT_CHAIN), self._chain_height(off, _RIGHT_FOOT_CHAIN)
+            off[0, 2] += min(unscaled_foot) - min(scaled_foot)
         return off
+
+    @staticmethod
+    def _chain_height(off: np.ndarray, chain: tuple[int, ...]) -> float:
+        """Height of the last joint of a chain from the pelvis, given rest offsets (24, 3)."""
+        return float(off[0, 2] + sum(off[j, 2] for j in chain))
 
     @cached_property
     def rest_joints(self) -> np.ndarray:

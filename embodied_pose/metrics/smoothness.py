@@ -110,5 +110,5 @@ def foot_skating(
     n = both.sum(axis=-1)
     frame = np.divide(slide.sum(axis=-1), n, out=np.full(n.shape, np.nan), where=n > 0)
     total = int(both.sum())
-    mean = float(slide.sum() / total) if total else 0.0
+    mean = float(slide.sum() / total) if total else float("nan")  # no contact: undefined, not zero
     return FootSkate(frame, mean, total)

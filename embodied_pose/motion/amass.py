@@ -82,10 +82,6 @@ class AmassMotion:
         """Length in seconds."""
         return self.num_frames / self.fps
 
-    def pose75(self) -> np.ndarray:
-        """(T, 75) the project's pose vector: translation (3) + root axis-angle (3) + 23 x 3."""
-        return np.concatenate([self.trans, self.root_orient, self.body_pose.reshape(-1, 69)], axis=1)
-
     def subset(self, frames: slice | np.ndarray | list[int]) -> AmassMotion:
         """A copy with only the given frames (fps unchanged)."""
         return AmassMotion(

@@ -86,11 +86,21 @@ def body_from_npz(data: dict | np.lib.npyio.NpzFile, path: str | Path) -> Body:
     )
 
 
+def require_npz(path: str | Path, what: str = "npz file") -> None:
+    """Raise MotionError unless `path` exists and starts like an npz (zip) archive."""
+    path = Path(path)
+    if not path.is_file():
+        raise MotionError(f"{path}: no such {what}")
+    with path.open("rb") as fh:
+        magic = fh.read(4)
+    if magic != b"PK\x03\x04":
+        raise MotionError(f"{path}: not an npz archive (expected a {what}, e.g. written by `embodied-pose retarget`)")
+
+
 def load_motion(path: str | Path) -> Motion:
     """Read a motion npz written by `Motion.save`. Raises MotionError naming the file and field."""
     path = Path(path)
-    if not path.is_file():
-        raise MotionError(f"{path}: no such motion file")
+    require_npz(path, "motion npz")
     try:
         data = np.load(path, allow_pickle=False)
     except Exception as exc:  # numpy raises several types for non-npz input

@@ -42,7 +42,10 @@ def test_segment_scale_lengthens_one_segment_only():
     scale[4] = 1.2  # the left knee's offset from the hip: the left thigh
     base, long = Body(1.75), Body(1.75, segment_scale=scale)
     np.testing.assert_allclose(long.offsets[4], 1.2 * base.offsets[4])
-    np.testing.assert_allclose(np.delete(long.offsets, 4, axis=0), np.delete(base.offsets, 4, axis=0))
+    np.testing.assert_allclose(np.delete(long.offsets, [0, 4], axis=0), np.delete(base.offsets, [0, 4], axis=0))
+    # the pelvis is raised so that the long (lower) left leg's foot still stands on the floor
+    np.testing.assert_allclose(long.rest_joints[10], base.rest_joints[10], atol=1e-12)
+    assert long.rest_joints[11, 2] > base.rest_joints[11, 2]
 
 
 def test_heavier_body_has_thicker_capsules_but_stands_on_the_floor():

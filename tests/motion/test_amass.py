@@ -43,10 +43,6 @@ def test_smplh_file(tmp_path: Path) -> None:
     np.testing.assert_array_equal(m.body_pose[:, :21], joints[:, 1:22])  # L_hip .. R_wrist
     np.testing.assert_array_equal(m.body_pose[:, 21:], 0.0)  # L_hand, R_hand: fingers are not SMPL hands
     assert m.meta["up"] == "z" and any("L_hand" in n for n in m.meta["notes"])
-    pose = m.pose75()
-    assert pose.shape == (T, 75)
-    np.testing.assert_array_equal(pose[:, :3], data["trans"])
-    np.testing.assert_array_equal(pose[:, 3:6], joints[:, 0])
     assert m.subset(slice(2, 5)).num_frames == 3
 
 

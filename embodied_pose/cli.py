@@ -1,0 +1,188 @@
+"""The `embodied-pose` command line: retarget, synth, eval, demo, info."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+
+class _CleanErrors(click.Group):
+    """Turn the package's own input errors (ValueError subclasses, missing files) into one clear line."""
+
+    def invoke(self, ctx: click.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except (ValueError, FileNotFoundError) as exc:
+            if isinstance(exc, click.ClickException):
+                raise
+            raise click.ClickException(str(exc)) from exc
+
+
+@click.group(cls=_CleanErrors)
+@click.version_option(package_name="embodied-pose")
+def main() -> None:
+    """Global 3D human pose from one calibrated camera in a known room (Luo et al., NeurIPS 2022)."""
+
+
+def _write_json(path: str | Path | None, data: dict) -> None:
+    if path is None:
+        return
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(data, indent=2, default=float))
+
+
+@main.command()
+@click.argument("source", type=click.Path(exists=True, dir_okay=False))
+@click.option("--amc", type=click.Path(exists=True, dir_okay=False), help="AMC motion for an ASF skeleton SOURCE.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Motion npz to write.")
+@click.option("--height", type=float, help="Subject height in metres (default: estimated from the file).")
+@click.option("--fps", "fps_out", type=float, default=30.0, show_default=True, help="Output frame rate.")
+@click.option("--fps-in", type=float, help="Override the file's frame rate (some headers are wrong).")
+@click.option("--unit", help="Length unit of a BVH file: m, cm, mm, inch or a scale to metres (default: detect).")
+@click.option("--up", type=click.Choice(["y", "z"]), help="Up axis of a BVH file (default: detect).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the retargeting figures as JSON.")
+def retarget(source: str, amc: str | None, out: str, height: float | None, fps_out: float, fps_in: float | None,
+             unit: str | None, up: str | None, json_out: str | None) -> None:
+    """Retarget a mocap file (BVH, ASF+AMC, AMASS npz) onto our skeleton and write a motion npz."""
+    from embodied_pose.motion.retarget import retarget_file
+
+    unit_arg: str | float | None = unit
+    if unit is not None:
+        try:
+            unit_arg = float(unit)
+        except ValueError:
+            unit_arg = unit
+    motion = retarget_file(source, amc=amc, out=out, height=height, fps_out=fps_out, unit=unit_arg, up=up,
+                           fps_in=fps_in, progress=True)
+    info = {k: v for k, v in motion.meta.items() if isinstance(v, int | float | str)}
+    info.update(frames=len(motion), fps=motion.fps, height=motion.body.height, out=out)
+    for key, value in info.items():
+        click.echo(f"{key:>24}: {value}")
+    _write_json(json_out, info)
+
+
+@main.command()
+@click.option("--motion", "motion_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Motion npz (from `retarget`).")
+@click.option("--scene", default="empty", show_default=True, help="Scene JSON/MJCF file or built-in name.")
+@click.option("--camera", "camera_path", type=click.Path(exists=True, dir_okay=False), help="Camera file.")
+@click.option("--random-camera", is_flag=True, help="Sample a camera that keeps the person in view.")
+@click.option("--place/--no-place", default=False, help="First move the motion to a free spot in the scene.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Keypoints file (.json or .npz).")
+@click.option("--camera-out", type=click.Path(dir_okay=False),
+              help="Where to write the camera (default: next to --out).")
+def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: bool, place: bool, seed: int,
+          out: str, camera_out: str | None) -> None:
+    """Synthesise corrupted 2D keypoints of a motion seen by a camera in a scene."""
+    from embodied_pose.camera import load_camera, save_camera
+    from embodied_pose.motion.motion import load_motion
+    from embodied_pose.motion.placement import place_in_scene
+    from embodied_pose.observe.keypoint_file import save_keypoints
+    from embodied_pose.observe.synthetic import sample_camera, synthesize
+    from embodied_pose.scene import load_scene
+
+    if random_camera == (camera_path is not None):
+        raise click.UsageError("give exactly one of --camera FILE and --random-camera")
+    motion = load_motion(motion_path)
+    the_scene = load_scene(scene)
+    if place:
+        motion = place_in_scene(motion, the_scene)
+        moved = Path(out).with_suffix("").as_posix() + ".motion.npz"
+        motion.save(moved)
+        click.echo(f"placed motion written to {moved}")
+    if random_camera:
+        camera, frac = sample_camera(motion, np.random.default_rng(seed), the_scene)
+        if frac < 1.0:
+            click.echo(f"warning: the best camera found keeps the whole body in view in {frac:.0%} of frames")
+    else:
+        camera = load_camera(camera_path)
+    obs = synthesize(motion, camera, the_scene, seed=seed)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    save_keypoints(obs.keypoints, out)
+    cam_path = camera_out or (Path(out).with_suffix("").as_posix() + ".camera.json")
+    save_camera(camera, cam_path)
+    click.echo(f"{len(obs.keypoints)} frames -> {out}; camera -> {cam_path}")
+    for key, value in obs.counts.items():
+        click.echo(f"{key:>12}: {value}")
+
+
+def _load_prediction(path: str) -> dict:
+    """A motion npz or an estimator result npz -> dict with joints (T,24,3), pose (T,75) or None,
+    fps or None, body or None, failed, residual_force (or None)."""
+    from embodied_pose.motion.motion import MOTION_FORMAT, body_from_npz, load_motion, require_npz
+
+    require_npz(path, "motion or result npz")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            fields = {k: data[k] for k in data.files}
+    except Exception as exc:
+        raise click.ClickException(f"{path}: not an npz file ({exc})") from exc
+    if str(fields.get("format", "")) == MOTION_FORMAT or ("pose" in fields and "joints" not in fields):
+        motion = load_motion(path)
+        return {"joints": motion.joints(), "pose": motion.pose, "fps": motion.fps, "body": motion.body}
+    if "joints" not in fields:
+        raise click.ClickException(f"{path}: neither a motion npz nor a result npz (no 'pose' or 'joints' field)")
+    return {
+        "joints": fields["joints"], "pose": fields.get("pose"),
+        "fps": float(fields["fps_input"]) if "fps_input" in fields else None,
+        "body": body_from_npz(fields, path) if "height" in fields else None,
+        "failed": fields.get("failed"), "residual_force": fields.get("residual_force"),
+    }
+
+
+@main.command(name="eval")
+@click.option("--pred", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Estimator result npz or motion npz.")
+@click.option("--gt", required=True, type=click.Path(exists=True, dir_okay=False), help="Ground-truth motion npz.")
+@click.option("--scene", help="Scene file or built-in name for the scene-penetration metrics.")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the metrics as JSON.")
+def eval_cmd(pred: str, gt: str, scene: str | None, json_out: str | None) -> None:
+    """Compare a prediction with the ground truth: SR, (A-/PA-)MPJPE, accel, penetration, foot skate."""
+    from embodied_pose.metrics import evaluate, format_table
+    from embodied_pose.motion.motion import load_motion
+    from embodied_pose.scene import load_scene
+
+    truth = load_motion(gt)
+    p = _load_prediction(pred)
+    if len(p["joints"]) != len(truth):
+        raise click.ClickException(f"{pred} has {len(p['joints'])} frames but {gt} has {len(truth)}")
+    the_scene = load_scene(scene) if scene else None
+    metrics = evaluate(p["joints"], truth.joints(), fps=p["fps"] or truth.fps, body=p["body"] or truth.body,
+                       pred_pose=p["pose"], scene_sdf=the_scene, failed=p.get("failed"),
+                       residual_force=p.get("residual_force"))
+    click.echo(format_table({Path(pred).name: metrics}, transpose=True))
+    _write_json(json_out, metrics)
+
+
+@main.command()
+@click.option("--out", "out_dir", default="out/demo", show_default=True, type=click.Path(file_okay=False))
+@click.option("--scene", default="office", show_default=True, help="Scene for the demo.")
+@click.option("--seed", type=int, default=0, show_default=True)
+def demo(out_dir: str, scene: str, seed: int) -> None:
+    """The embedded default: retarget the shipped CMU walk, place it in a room, observe it, evaluate."""
+    from embodied_pose.demo import run_demo
+
+    run_demo(Path(out_dir), scene_name=scene, seed=seed, echo=click.echo)
+
+
+@main.command()
+def info() -> None:
+    """Print the conventions, built-in scenes and keypoint formats."""
+    from embodied_pose.body import JOINT_NAMES, KEYPOINT_NAMES
+    from embodied_pose.body.keypoints import FORMAT_SIZES
+    from embodied_pose.scene import BUILTIN_SCENES
+
+    click.echo("world: z up, metres, floor z = 0; camera: OpenCV (x_cam = R x + t)")
+    click.echo(f"joints (SMPL order): {', '.join(JOINT_NAMES)}")
+    click.echo(f"keypoints (ep12): {', '.join(KEYPOINT_NAMES)}")
+    click.echo(f"keypoint formats: {', '.join(f'{k} ({v})' for k, v in FORMAT_SIZES.items())}")
+    click.echo(f"built-in scenes: {', '.join(BUILTIN_SCENES)}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
