@@ -24,6 +24,21 @@ from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, anc
 _ANCESTOR = ancestor_mask(PARENTS)  # (24, 24): [d, i] joint i moves joint d
 
 
+def _tree_levels(parents: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """Joints grouped by depth below the root (1, 2, ...), each with its parents' indices."""
+    depth = np.zeros(len(parents), dtype=int)
+    for j in range(1, len(parents)):
+        depth[j] = depth[parents[j]] + 1
+    levels = []
+    for d in range(1, depth.max() + 1):
+        joints = np.flatnonzero(depth == d)
+        levels.append((joints, parents[joints]))
+    return tuple(levels)
+
+
+_LEVELS = _tree_levels(PARENTS)
+
+
 class PoseError(ValueError):
     """A pose array has the wrong shape or non-finite values."""
 
@@ -63,10 +78,10 @@ def forward_kinematics(body: Body, pose: np.ndarray) -> Kinematics:
     P = np.empty(batch + (NUM_JOINTS, 3))
     G[..., 0, :, :] = local[..., 0, :, :]
     P[..., 0, :] = pose[..., :3]
-    for j in range(1, NUM_JOINTS):
-        p = PARENTS[j]
-        G[..., j, :, :] = G[..., p, :, :] @ local[..., j, :, :]
-        P[..., j, :] = P[..., p, :] + G[..., p, :, :] @ offsets[j]
+    for joints, parents in _LEVELS:  # all joints of one tree depth at once
+        Gp = G[..., parents, :, :]
+        G[..., joints, :, :] = Gp @ local[..., joints, :, :]
+        P[..., joints, :] = P[..., parents, :] + (Gp @ offsets[joints][..., None])[..., 0]
     return Kinematics(joints=P, rotations=G, local=local)
 
 
@@ -99,25 +114,40 @@ def _angular_axes(pose: np.ndarray, kin: Kinematics) -> np.ndarray:
     return parent_rot @ Jl
 
 
+def _lever_matrix(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For point m = sum_d w[m, d] p_d: lever[m, i] = L[m, i, :] @ p - influence[m, i] p_i, with
+    L[m, i, d] = w[m, d] mask[d, i]. weights (M, 24) -> (L (M, 24, 24), influence (M, 24))"""
+    weighted_mask = weights[:, :, None] * _ANCESTOR[None, :, :]  # (M, d, i)
+    return np.ascontiguousarray(np.swapaxes(weighted_mask, 1, 2)), weighted_mask.sum(axis=1)
+
+
+_LEVER_CACHE: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def points_jacobian(pose: np.ndarray, kin: Kinematics, weights: np.ndarray) -> np.ndarray:
     """Jacobian of points that are fixed weighted sums of joint positions, point m = sum_d w[m, d] p_d.
 
     pose (..., 75), kin = forward_kinematics(body, pose), weights (M, 24) -> J (..., M, 3, 75)
     """
     batch = pose.shape[:-1]
-    A = _angular_axes(pose, kin)  # (..., 24, 3, 3)
-    weighted_mask = weights[:, :, None] * _ANCESTOR[None, :, :]  # (M, d, i)
-    influence = weighted_mask.sum(axis=1)  # (M, i): weight of point m carried by joints below i
-    # lever[m, i] = sum_d w[m, d] mask[d, i] (p_d - p_i)
-    lever = np.einsum("mdi,...dc->...mic", weighted_mask, kin.joints)
-    lever -= influence[..., None] * kin.joints[..., None, :, :]
-    # d p_m / d r_i[k] = A_i[:, k] x lever[m, i]
-    cols = np.swapaxes(A, -1, -2)  # (..., i, k, 3): column k of A_i
-    cross = np.cross(cols[..., None, :, :, :], lever[..., :, :, None, :])  # (..., M, i, k, 3)
+    A = _angular_axes(pose, kin)  # (..., i, 3 (xyz), 3 (k))
+    key = weights.tobytes()
+    if key not in _LEVER_CACHE:
+        _LEVER_CACHE[key] = _lever_matrix(weights)
+    L, influence = _LEVER_CACHE[key]
+    # lever[..., m, i] = sum_d w[m, d] mask[d, i] (p_d - p_i)
+    lever = L @ kin.joints[..., None, :, :] - influence[..., None] * kin.joints[..., None, :, :]
+    # d p_m / d r_i[k] = A_i[:, k] x lever[m, i], written out per component
+    a = A[..., None, :, :, :]  # (..., 1, i, 3, k)
+    lx, ly, lz = (lever[..., c, None] for c in range(3))  # (..., m, i, 1)
     M = weights.shape[0]
     J = np.empty(batch + (M, 3, POSE_DIM))
     J[..., :3] = np.eye(3) * weights.sum(axis=1)[:, None, None]
-    J[..., 3:] = np.moveaxis(cross, -1, -3).reshape(batch + (M, 3, NUM_JOINTS * 3))
+    rot = J[..., 3:].reshape(batch + (M, 3, NUM_JOINTS, 3))
+    rot[..., 0, :, :] = a[..., 1, :] * lz - a[..., 2, :] * ly
+    rot[..., 1, :, :] = a[..., 2, :] * lx - a[..., 0, :] * lz
+    rot[..., 2, :, :] = a[..., 0, :] * ly - a[..., 1, :] * lx
+    J[..., 3:] = rot.reshape(batch + (M, 3, NUM_JOINTS * 3))
     return J
 
 
