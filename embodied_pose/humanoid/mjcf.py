@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from embodied_pose.body.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, Body
+from embodied_pose.body.skeleton import CHILDREN, JOINT_NAMES, NUM_JOINTS, PARENTS, Body
 
 TIMESTEP = 1.0 / 450.0  # physics step (s): 15 substeps per 30 Hz video frame
 GRAVITY = (0.0, 0.0, -9.81)
@@ -124,13 +124,6 @@ def _fmt(v: np.ndarray | list[float] | tuple[float, ...] | float) -> str:
     return " ".join(f"{float(x):.6g}" for x in np.atleast_1d(np.asarray(v, dtype=float)))
 
 
-def _children_dfs() -> list[list[int]]:
-    kids: list[list[int]] = [[] for _ in range(NUM_JOINTS)]
-    for j in range(1, NUM_JOINTS):
-        kids[PARENTS[j]].append(j)
-    return kids
-
-
 def _canonical_arms_down_qpos(model: mujoco.MjModel) -> np.ndarray:
     """qpos of the rest pose with the arms hanging at the sides, 10 deg abducted (shoulder x = -+80 deg)."""
     q = model.qpos0.copy()
@@ -181,7 +174,7 @@ def build_humanoid_xml(
     offsets = body.offsets
     a, b, r = body.capsules
     masses, coms, inertias = body.segment_masses, body.segment_coms, body.segment_inertias
-    kids = _children_dfs()
+    kids = CHILDREN
 
     mj = ET.Element("mujoco", model=name)
     ET.SubElement(mj, "compiler", angle="degree", autolimits="true")
