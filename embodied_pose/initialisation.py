@@ -1,0 +1,115 @@
+"""Automatic initialisation: the first pose from the 2D keypoints, the camera and the body.
+
+Search over the heading (the body's yaw about z): for each of `n_headings` headings a neutral standing
+pose (arms hanging) is placed by the MPG's root least squares with the lowest ankle on its support,
+then refined by many MPG descent steps on the first usable frame (at least `min_visible` keypoints).
+The candidate with the lowest reprojection loss whose body stays out of the furniture wins.
+Because the 2D keypoints carry left/right labels, front and back views are told apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
+from embodied_pose.body.skeleton import POSE_DIM, Body
+from embodied_pose.camera import Camera
+from embodied_pose.motion.motion import Motion
+from embodied_pose.motion.placement import scene_clearance
+from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
+from embodied_pose.scene.primitives import Scene
+
+ARM_HANG = np.deg2rad(80.0)  # shoulder rotation about x that lowers the T-pose arms to the sides
+
+
+class InitialisationError(ValueError):
+    """No frame has enough visible keypoints to initialise from."""
+
+
+@dataclass(frozen=True)
+class InitConfig:
+    """Numbers of the automatic initialisation."""
+
+    n_headings: int = 12
+    refine_steps: int = 40
+    min_visible: int = 8
+    max_search_frames: int = 30
+    clearance: float = -0.02  # m: candidates deeper than this in furniture are rejected
+
+
+@dataclass
+class InitResult:
+    """pose (75) at frame `frame`; loss and mean reprojection error (px) of the chosen candidate;
+    its final heading (rad); losses of every heading tried; clearance from furniture (m)."""
+
+    pose: np.ndarray
+    frame: int
+    loss: float
+    reprojection_px: float
+    heading: float
+    losses: np.ndarray
+    clearance: float
+
+
+def neutral_pose(body: Body, heading: float = 0.0) -> np.ndarray:
+    """Standing pose with the arms hanging, facing `heading` (rad about z), pelvis above the origin.
+    -> (75,)"""
+    pose = np.zeros(POSE_DIM)
+    pose[2] = body.offsets[0, 2]
+    pose[5] = heading
+    pose[6 + 3 * (16 - 1)] = -ARM_HANG  # L_shoulder about x
+    pose[6 + 3 * (17 - 1)] = ARM_HANG  # R_shoulder about x
+    return pose
+
+
+def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: float = 0.1) -> int:
+    """Index of the first frame with at least `min_visible` visible keypoints. keypoints (T, 12, 3)"""
+    vis = np.all(np.isfinite(keypoints), axis=-1) & (keypoints[..., 2] >= min_confidence)
+    good = np.flatnonzero(vis.sum(axis=-1) >= min_visible)
+    if not len(good):
+        raise InitialisationError(f"no frame has {min_visible} or more visible keypoints to initialise from")
+    return int(good[0])
+
+
+def auto_initialise(
+    keypoints: np.ndarray, camera: Camera, body: Body, scene: Scene | None = None, *, fps: float = 30.0,
+    config: InitConfig | None = None, mpg_config: MPGConfig | None = None, support_height=None,
+) -> InitResult:
+    """Fit the first pose. keypoints (T, 12, 3) of the sequence (only the first usable frame is
+    fitted). -> InitResult (the estimator starts at `frame`)"""
+    cfg = config or InitConfig()
+    kp = np.asarray(keypoints, dtype=float)
+    frame = first_usable_frame(kp[: cfg.max_search_frames], cfg.min_visible)
+    # loose temporal prior and a generous translation cap: the start may be anywhere in the room
+    base = mpg_config or MPGConfig()
+    mpg = MultiStepProjectionGradient(
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=1e-5, stay_weight_root=1e-6,
+                              max_root_speed=1e4, translation_prior=1e-8, tolerance=1e-5),
+        support_height=support_height,
+    )
+    headings = np.linspace(-np.pi, np.pi, cfg.n_headings, endpoint=False)
+    candidates = []
+    for heading in headings:
+        start = neutral_pose(body, heading)
+        # place the body roughly first (translation only), then refine everything
+        placed = mpg.increment(start, kp[frame], fps)
+        candidates.append(placed)
+    losses = np.array([c.loss_end for c in candidates])
+    order = np.argsort(losses)
+    best = None
+    for i in order:
+        pose = candidates[i].pose
+        clear = scene_clearance(Motion(pose[None], fps, body), scene) if scene is not None else float("inf")
+        if clear >= cfg.clearance:
+            best = (i, clear)
+            break
+    if best is None:
+        i = int(order[0])
+        best = (i, scene_clearance(Motion(candidates[i].pose[None], fps, body), scene) if scene else np.inf)
+    i, clear = best
+    c = candidates[i]
+    return InitResult(pose=c.pose, frame=frame, loss=float(c.loss_end), reprojection_px=c.reprojection_px,
+                      heading=float(heading_angle(axis_angle_to_matrix(c.pose[3:6]))), losses=losses,
+                      clearance=float(clear))

@@ -1,0 +1,243 @@
+"""Multi-step projection gradient (MPG): how the pose should move to explain the next 2D keypoints.
+
+From the current (simulated) pose q_t, K damped Gauss-Newton descent steps on
+
+    L(q) = sum_k w_k rho(||pi(kp_k(q)) - u_k||) / f^2                       (reprojection, pixels / focal)
+         + sum_d lambda_d (q_d - q_t,d)^2                                    (stay near the current state)
+         + sum_d nu_d q_d^2                                                  (unobserved joints drift to rest)
+         + mu ||r_root(q) - r_cue||^2   (optional learned root-orientation cue)
+
+over all 75 dofs, using the analytic keypoint Jacobian (body.kinematics) chained with the
+camera's projection Jacobian. The step size is adapted: it starts at 1, is halved while the loss
+rises, and regrows after an accepted step. After each step the root translation is re-solved by
+linear least squares over the visible keypoints (at least `min_visible`), with the change from q_t
+capped at `max_root_speed / fps`. Keypoints with confidence < 0.1 are ignored; w_k is the confidence,
+rho a Huber function. With too few visible keypoints phi is zero and the body coasts.
+
+Output: phi = q_K - q_t (75), the increment the kinematic policy turns into a target pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE
+from embodied_pose.body.kinematics import check_pose, keypoints_jacobian
+from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask
+from embodied_pose.camera import Camera
+
+_ANKLES = np.array([10, 11])  # R_ankle, L_ankle in the 12 keypoints
+
+
+def unobserved_joints() -> np.ndarray:
+    """Joints whose rotation moves none of the 12 keypoints (e.g. wrists, ankles, neck, head).
+    -> (24,) bool"""
+    moves = ancestor_mask(PARENTS)  # [d, i]: rotating joint i moves joint d (i ancestor-or-self of d)
+    strict = moves & ~np.eye(NUM_JOINTS, dtype=bool)
+    sources = np.abs(KEYPOINT_WEIGHTS).sum(axis=0) > 0  # joints that enter some keypoint
+    observed = (strict & sources[:, None]).any(axis=0)
+    observed[0] = True  # the root orientation moves everything
+    return ~observed
+
+
+@dataclass(frozen=True)
+class MPGConfig:
+    """Every number of the MPG (see the module docstring)."""
+
+    steps: int = 5
+    min_confidence: float = MISSING_CONFIDENCE
+    min_visible: int = 3
+    huber_px: float = 15.0
+    stay_weight: float = 2e-3  # lambda for observed joint dofs (per rad^2, relative to a (1 px / f)^2 residual)
+    stay_weight_root: float = 1e-3
+    neutral_weight: float = 1e-2  # nu: pulls joints no keypoint observes towards the rest pose
+    unobserved_stay_weight: float = 1e-2
+    damping: float = 1e-6  # Levenberg-Marquardt diagonal
+    max_rotation_step: float = 0.5  # rad, largest change of one dof in one descent step
+    max_root_speed: float = 4.0  # m/s, cap on the change of the root translation per frame
+    translation_prior: float = 1e-4  # ties the translation least squares to the current one (1/m^2)
+    translation_stay_weight: float = 1e-6  # per m^2 in the descent step (the least squares re-solves it)
+    cue_weight: float = 1e-2
+    floor_sigma: float = 0.02  # m: a lowest-ankle height error of floor_sigma costs as much as 1 px
+    min_step_size: float = 1.0 / 64
+    tolerance: float = 1e-3  # stop early when a step lowers the loss by less than this fraction
+
+
+@dataclass
+class MPGResult:
+    """phi (75) the pose increment; pose (75) = q_t + phi; loss before/after; visible count;
+    steps accepted; coasted when too few keypoints were visible."""
+
+    phi: np.ndarray
+    pose: np.ndarray
+    loss_start: float
+    loss_end: float
+    visible: int
+    accepted_steps: int
+    coasted: bool
+    reprojection_px: float = field(default=float("nan"))
+
+
+def _normalised_observations(camera: Camera, observed_px: np.ndarray) -> np.ndarray:
+    """Undistorted normalised image coordinates (x/z, y/z) of pixels. (K, 2) -> (K, 2)"""
+    und = camera.undistort_pixels(observed_px)
+    Kinv = np.linalg.inv(camera.K)
+    h = np.concatenate([und, np.ones(und.shape[:-1] + (1,))], axis=-1)
+    n = h @ Kinv.T
+    return n[..., :2] / n[..., 2:3]
+
+
+def solve_root_translation(
+    camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
+    prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
+) -> np.ndarray:
+    """Root translation t that best explains the observations, the rotations held fixed.
+
+    For keypoint k at world position t + y_k, the camera point is x = R (t + y_k) + t_cam and the
+    observation (a, b) = (x1 / x3, x2 / x3) gives two linear equations (R1 - a R3)(t + y_k) + t1 - a t3 = 0
+    (and the same with b, R2, t2). Rows are weighted by sqrt(w_k) / depth_k so the residual is close
+    to the geometric one; a small prior_weight ties t to `prior`; height_row = (z_target, scale) adds
+    the row scale * (t_z - z_target) (e.g. the lowest ankle standing on its support).
+    keypoints_rel (K, 3) = keypoints minus the current translation; normalised (K, 2); weights (K,);
+    prior (3,) -> t (3,)
+    """
+    R, tc = camera.R, camera.t
+    depth = np.maximum((keypoints_rel + prior) @ R[2] + tc[2], 0.1)
+    scale = np.sqrt(weights) / depth
+    rows, rhs = [], []
+    for c in (0, 1):
+        a = normalised[:, c : c + 1]
+        A = R[c][None, :] - a * R[2][None, :]  # (K, 3)
+        b = -(np.einsum("kj,kj->k", A, keypoints_rel) + tc[c] - a[:, 0] * tc[2])
+        rows.append(A * scale[:, None])
+        rhs.append(b * scale)
+    if height_row is not None:
+        z_target, k = height_row
+        rows.append(np.array([[0.0, 0.0, k]]))
+        rhs.append(np.array([k * z_target]))
+    A = np.concatenate(rows)
+    b = np.concatenate(rhs)
+    H = A.T @ A + prior_weight * np.eye(3)
+    return np.linalg.solve(H, A.T @ b + prior_weight * prior)
+
+
+class MultiStepProjectionGradient:
+    """MPG for one body seen by one camera. `increment(pose, keypoints, fps)` -> MPGResult."""
+
+    def __init__(self, body: Body, camera: Camera, config: MPGConfig | None = None,
+                 support_height: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        """support_height: (N, 3) points -> (N,) height of the surface the point would stand on
+        (default: the floor, z = 0)."""
+        self.body = body
+        self.support_height = support_height or (lambda p: np.zeros(p.shape[:-1]))
+        self._ankle_height = float(body.rest_joints[7, 2])
+        self.camera = camera
+        self.config = cfg = config or MPGConfig()
+        unobs = unobserved_joints()
+        dof_joint = np.repeat(np.arange(NUM_JOINTS), 3)  # rotation dof d (0..71) -> joint
+        stay = np.where(unobs[dof_joint], cfg.unobserved_stay_weight, cfg.stay_weight)
+        stay[:3] = cfg.stay_weight_root
+        neutral = np.where(unobs[dof_joint], cfg.neutral_weight, 0.0)
+        neutral[:3] = 0.0
+        # per pose dof (75): translation first (metres), then rotations (radians)
+        self._stay = np.concatenate([np.full(3, cfg.translation_stay_weight), stay])
+        self._neutral = np.concatenate([np.zeros(3), neutral])
+        self._focal = float(camera.K[0, 0])
+
+    def _loss(self, px: np.ndarray, obs: np.ndarray, w: np.ndarray, q: np.ndarray, q0: np.ndarray,
+              cue: np.ndarray | None, floor_residual: float) -> float:
+        r = np.linalg.norm(px - obs, axis=-1)
+        huber = self.config.huber_px
+        rho = np.where(r <= huber, r * r, 2 * huber * r - huber * huber)
+        loss = float(np.sum(w * rho) + floor_residual**2) / self._focal**2
+        loss += float(np.sum(self._stay * (q - q0) ** 2) + np.sum(self._neutral * q**2))
+        if cue is not None:
+            loss += self.config.cue_weight * float(np.sum((q[3:6] - cue) ** 2))
+        return loss
+
+    def increment(self, pose: np.ndarray, keypoints: np.ndarray, fps: float,
+                  root_orientation_cue: np.ndarray | None = None) -> MPGResult:
+        """pose (75) current state q_t; keypoints (12, 3) observed (x, y, confidence) of frame t+1;
+        root_orientation_cue (3,) optional axis-angle of the root from a learned model. -> MPGResult"""
+        cfg = self.config
+        q0 = check_pose(pose, "MPG pose").copy()
+        kp_obs = np.asarray(keypoints, dtype=float)
+        if kp_obs.shape != (12, 3):
+            raise ValueError(f"MPG keypoints must be (12, 3), got {kp_obs.shape}")
+        visible = np.all(np.isfinite(kp_obs), axis=-1) & (kp_obs[:, 2] >= cfg.min_confidence)
+        n_vis = int(visible.sum())
+        if n_vis < cfg.min_visible:
+            return MPGResult(np.zeros(POSE_DIM), q0, float("nan"), float("nan"), n_vis, 0, True)
+        obs = kp_obs[visible, :2]
+        w = kp_obs[visible, 2]
+        normalised = _normalised_observations(self.camera, obs)
+        cap = cfg.max_root_speed / fps
+
+        floor_scale = 1.0 / (cfg.floor_sigma * self._focal)
+
+        def evaluate(q: np.ndarray, solve_translation: bool):
+            kp, J = keypoints_jacobian(self.body, q)
+            ankle = _ANKLES[int(np.argmin(kp[_ANKLES, 2]))]
+            ankle_target = float(self.support_height(kp[ankle])) + self._ankle_height
+            if solve_translation:
+                rel = kp[visible] - q[:3]
+                z_target = ankle_target - (kp[ankle, 2] - q[2])
+                t = solve_root_translation(self.camera, rel, normalised, w, q0[:3], cfg.translation_prior,
+                                           height_row=(z_target, floor_scale))
+                step = t - q0[:3]
+                norm = np.linalg.norm(step)
+                if norm > cap:
+                    t = q0[:3] + step * (cap / norm)
+                kp = kp + (t - q[:3])  # the rotation Jacobian does not depend on the translation
+                q = q.copy()
+                q[:3] = t
+            px, Jp = self.camera.project_jacobian(kp[visible])
+            floor = (kp[ankle, 2] - ankle_target) / cfg.floor_sigma  # in "pixels"
+            loss = self._loss(px, obs, w, q, q0, root_orientation_cue, floor)
+            floor_row = J[ankle, 2, :] * floor_scale, floor / self._focal
+            return q, px, J[visible], Jp, loss, floor_row
+
+        q, px, J, Jp, loss, floor_row = evaluate(q0, solve_translation=True)
+        loss_start = loss
+        alpha = 1.0
+        accepted = 0
+        for _ in range(cfg.steps):
+            if not np.all(np.isfinite(px)):
+                break
+            # IRLS weights of the Huber loss, in units of (pixel / focal)^2
+            r = np.linalg.norm(px - obs, axis=-1)
+            irls = w * np.where(r <= cfg.huber_px, 1.0, cfg.huber_px / np.maximum(r, 1e-9)) / self._focal**2
+            Jpix = np.einsum("kcd,kdp->kcp", Jp, J)  # (K, 2, 75)
+            sw = np.sqrt(irls)[:, None, None]
+            Jw = np.vstack([(Jpix * sw).reshape(-1, POSE_DIM), floor_row[0][None]])
+            rw = np.append(((px - obs) * sw[:, :, 0]).reshape(-1), floor_row[1])
+            diag = self._stay + self._neutral + cfg.damping
+            H = Jw.T @ Jw + np.diag(diag)
+            g = Jw.T @ rw + self._stay * (q - q0) + self._neutral * q
+            if root_orientation_cue is not None:
+                H[3:6, 3:6] += cfg.cue_weight * np.eye(3)
+                g[3:6] += cfg.cue_weight * (q[3:6] - root_orientation_cue)
+            delta = -np.linalg.solve(H, g)
+            biggest = np.max(np.abs(delta[3:]))
+            if biggest > cfg.max_rotation_step:
+                delta *= cfg.max_rotation_step / biggest
+            while alpha >= cfg.min_step_size:
+                trial = q.copy()
+                trial += alpha * delta
+                q_new, px_new, J_new, Jp_new, loss_new, floor_new = evaluate(trial, solve_translation=True)
+                if loss_new <= loss:
+                    converged = loss - loss_new < cfg.tolerance * loss
+                    q, px, J, Jp, loss, floor_row = q_new, px_new, J_new, Jp_new, loss_new, floor_new
+                    accepted += 1
+                    alpha = min(1.0, 2.0 * alpha)
+                    break
+                alpha *= 0.5
+            else:
+                break
+            if converged:
+                break
+        reproj = float(np.mean(np.linalg.norm(px - obs, axis=-1)))
+        return MPGResult(q - q0, q, loss_start, loss, n_vis, accepted, False, reproj)
