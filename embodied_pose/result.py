@@ -1,0 +1,100 @@
+"""The estimator's per-sequence result and its npz file.
+
+Result npz fields (T frames):
+- ``joints`` (T, 24, 3) world metres (simulated body), ``keypoints3d`` (T, 12, 3),
+- ``pose`` (T, 75) simulated pose, ``target_pose`` (T, 75) the kinematic policy's target,
+- ``qpos`` (T, nq) MuJoCo state (humanoid part; empty (T, 0) for the kinematic-only baseline),
+- ``failed`` (T,) bool: balance lost at that frame (the simulation was reset to the target),
+- ``coasted`` (T,) bool: too few visible keypoints, the body coasted (MPG increment zero),
+- ``residual_force`` (T,) root residual force as a fraction of body weight (mean over the substeps),
+- ``visible`` (T,) keypoints used, ``reprojection_px`` (T,) mean reprojection error after the MPG,
+- ``fps`` estimate frames per second of compute (detector excluded), ``fps_input`` the video rate,
+- ``init_frame`` first estimated frame (earlier frames repeat the initial pose and count as coasted),
+- ``timings_ms`` JSON of the mean milliseconds per stage, ``config`` JSON of the configuration used,
+- ``height``, ``mass`` (+ optional ``segment_scale``, ``joint_offsets``): the body,
+- ``format`` = "embodied-pose-result", ``version`` = 1.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from embodied_pose.body.skeleton import Body
+from embodied_pose.motion.motion import MotionError, body_from_npz, require_npz
+
+RESULT_FORMAT = "embodied-pose-result"
+
+
+@dataclass(eq=False)
+class SequenceResult:
+    """Arrays of one estimated sequence (see the module docstring for shapes)."""
+
+    joints: np.ndarray
+    keypoints3d: np.ndarray
+    pose: np.ndarray
+    target_pose: np.ndarray
+    qpos: np.ndarray
+    failed: np.ndarray
+    coasted: np.ndarray
+    residual_force: np.ndarray
+    visible: np.ndarray
+    reprojection_px: np.ndarray
+    fps: float
+    fps_input: float
+    body: Body
+    init_frame: int = 0
+    timings_ms: dict = field(default_factory=dict)
+    config: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.pose)
+
+    def summary(self) -> dict[str, float]:
+        """Counts and rates for display."""
+        return {
+            "frames": len(self), "failed_frames": int(self.failed.sum()), "coasted_frames": int(self.coasted.sum()),
+            "estimate_fps": self.fps, "residual_force_mean": float(np.nanmean(self.residual_force)),
+            "reprojection_px": float(np.nanmean(self.reprojection_px)),
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the result npz."""
+        fields = {
+            "format": np.array(RESULT_FORMAT), "version": np.array(1),
+            "joints": self.joints, "keypoints3d": self.keypoints3d, "pose": self.pose,
+            "target_pose": self.target_pose, "qpos": self.qpos, "failed": self.failed, "coasted": self.coasted,
+            "residual_force": self.residual_force, "visible": self.visible, "reprojection_px": self.reprojection_px,
+            "fps": np.array(self.fps), "fps_input": np.array(self.fps_input), "init_frame": np.array(self.init_frame),
+            "timings_ms": np.array(json.dumps(self.timings_ms)), "config": np.array(json.dumps(self.config)),
+            "height": np.array(self.body.height), "mass": np.array(self.body.mass),
+        }
+        if self.body.segment_scale is not None:
+            fields["segment_scale"] = self.body.segment_scale
+        if self.body.joint_offsets is not None:
+            fields["joint_offsets"] = self.body.joint_offsets
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(Path(path), **fields)
+
+
+def load_result(path: str | Path) -> SequenceResult:
+    """Read a result npz written by `SequenceResult.save`. Raises MotionError naming file and field."""
+    require_npz(path, "result npz")
+    with np.load(path, allow_pickle=False) as data:
+        d = {k: data[k] for k in data.files}
+    if str(d.get("format", "")) != RESULT_FORMAT:
+        raise MotionError(f"{path}: not an embodied-pose result (field 'format' is {d.get('format')!r})")
+    names = ("joints", "keypoints3d", "pose", "target_pose", "qpos", "failed", "coasted", "residual_force",
+             "visible", "reprojection_px", "fps", "fps_input")
+    for key in names:
+        if key not in d:
+            raise MotionError(f"{path}: field {key!r} is missing")
+    return SequenceResult(
+        **{k: d[k] for k in names[:10]}, fps=float(d["fps"]), fps_input=float(d["fps_input"]),
+        body=body_from_npz(d, path), init_frame=int(d.get("init_frame", 0)),
+        timings_ms=json.loads(str(d["timings_ms"])) if "timings_ms" in d else {},
+        config=json.loads(str(d["config"])) if "config" in d else {},
+    )

@@ -1,0 +1,104 @@
+import numpy as np
+import pytest
+
+from embodied_pose.body import Body, joint_positions, keypoint_positions
+from embodied_pose.camera import Camera
+from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient, solve_root_translation, unobserved_joints
+
+
+@pytest.fixture(scope="module")
+def setup():
+    body = Body(1.75)
+    camera = Camera.look_at([1.0, -4.5, 1.6], [0.0, 0.0, 0.9], 60.0, 1280, 720, dist=[0.02, 0.0, 0.0, 0.0, 0.0])
+    rng = np.random.default_rng(0)
+    pose = np.zeros(75)
+    pose[:3] = [0.0, 0.0, body.offsets[0, 2]]
+    pose[5] = 0.4
+    pose[6:] = rng.normal(0.0, 0.15, 69)
+    return body, camera, pose
+
+
+def _observe(camera, body, pose, conf=1.0):
+    px, _ = camera.project(keypoint_positions(body, pose))
+    return np.concatenate([px, np.full((12, 1), conf)], axis=1)
+
+
+def test_unobserved_joints_are_the_ones_no_keypoint_depends_on():
+    assert set(np.flatnonzero(unobserved_joints())) == {7, 8, 10, 11, 12, 15, 20, 21, 22, 23}
+
+
+def test_root_translation_least_squares_is_exact_for_noise_free_points(setup):
+    body, camera, pose = setup
+    kp = keypoint_positions(body, pose)
+    px, _ = camera.project(kp)
+    und = camera.undistort_pixels(px)
+    n = (np.c_[und, np.ones(12)] @ np.linalg.inv(camera.K).T)[:, :2]
+    t = solve_root_translation(camera, kp - pose[:3], n, np.ones(12), pose[:3] + [0.5, -0.3, 0.2], 1e-12)
+    np.testing.assert_allclose(t, pose[:3], atol=1e-6)
+
+
+def test_mpg_moves_towards_the_next_frame_and_reduces_the_reprojection_error(setup):
+    body, camera, pose = setup
+    nxt = pose.copy()
+    nxt[0] += 0.04  # walking 1.2 m/s at 30 fps
+    nxt[6 + 3 * 3 + 1] += 0.1  # bend the left knee a little more
+    obs = _observe(camera, body, nxt)
+    mpg = MultiStepProjectionGradient(body, camera)
+    res = mpg.increment(pose, obs, 30.0)
+    assert not res.coasted and res.visible == 12 and res.accepted_steps >= 1
+    assert res.loss_end < 0.5 * res.loss_start
+    before_px = np.linalg.norm(_observe(camera, body, pose)[:, :2] - obs[:, :2], axis=1).mean()
+    assert res.reprojection_px < 0.2 * before_px
+    np.testing.assert_allclose(res.pose, pose + res.phi)
+    err_before = np.linalg.norm(joint_positions(body, pose) - joint_positions(body, nxt), axis=1).mean()
+    err_after = np.linalg.norm(joint_positions(body, res.pose) - joint_positions(body, nxt), axis=1).mean()
+    assert err_after < 0.6 * err_before
+
+
+def test_too_few_keypoints_means_zero_increment(setup):
+    body, camera, pose = setup
+    obs = _observe(camera, body, pose)
+    obs[2:, :2] = np.nan
+    res = MultiStepProjectionGradient(body, camera).increment(pose, obs, 30.0)
+    assert res.coasted and res.visible == 2
+    np.testing.assert_array_equal(res.phi, 0.0)
+    low = _observe(camera, body, pose, conf=0.05)  # all below the 0.1 threshold
+    assert MultiStepProjectionGradient(body, camera).increment(pose, low, 30.0).coasted
+
+
+def test_root_change_per_frame_is_capped(setup):
+    body, camera, pose = setup
+    far = pose.copy()
+    far[:2] += [1.5, 0.5]
+    obs = _observe(camera, body, far)
+    cfg = MPGConfig(max_root_speed=3.0)
+    res = MultiStepProjectionGradient(body, camera, cfg).increment(pose, obs, 30.0)
+    assert np.linalg.norm(res.phi[:3]) <= 3.0 / 30.0 + 1e-9
+
+
+def test_root_orientation_cue_pulls_the_root(setup):
+    body, camera, pose = setup
+    obs = _observe(camera, body, pose)
+    obs[:, 2] = 0.2
+    cue = pose[3:6] + [0.0, 0.0, 0.3]
+    plain = MultiStepProjectionGradient(body, camera).increment(pose, obs, 30.0)
+    cued = MultiStepProjectionGradient(body, camera, MPGConfig(cue_weight=1.0)).increment(
+        pose, obs, 30.0, root_orientation_cue=cue)
+    assert np.linalg.norm(cued.pose[3:6] - cue) < np.linalg.norm(plain.pose[3:6] - cue)
+
+
+def test_support_height_keeps_the_lowest_ankle_on_the_floor(setup):
+    body, camera, pose = setup
+    sunk = pose.copy()
+    sunk[2] -= 0.1  # start 10 cm in the floor; the keypoints say nothing about height at this distance
+    obs = _observe(camera, body, pose)
+    res = MultiStepProjectionGradient(body, camera).increment(sunk, obs, 30.0)
+    ankles = keypoint_positions(body, res.pose)[[10, 11], 2]
+    assert abs(ankles.min() - body.rest_joints[7, 2]) < 0.03
+
+
+def test_bad_keypoint_shape():
+    body = Body()
+    camera = Camera.look_at([0, -4, 1.5], [0, 0, 1], 60, 640, 480)
+    with pytest.raises(ValueError, match=r"\(12, 3\)"):
+        MultiStepProjectionGradient(body, camera).increment(np.zeros(75), np.zeros((17, 3)), 30.0)
