@@ -17,6 +17,14 @@ Conventions (docs/DESIGN.md):
   choice Pose2Sim / Sports2D make, and the one :meth:`Camera.from_fov` uses).
 * Points at depth ``z <= 0`` (on or behind the camera plane) have no image: every projection
   function returns NaN pixels (and NaN Jacobians) for them, never mirrored pixels.
+* The distortion polynomial folds back beyond some radius (barrel distortion, k1 < 0: the
+  distorted radius ``r radial(r^2)`` peaks and then shrinks), which would put points far
+  outside the view back inside the image. :attr:`Camera.max_distortion_radius` is the largest
+  normalised radius ``r = |(x, y)|`` up to which the model is monotonic along every ray through
+  the principal point: there ``d/dr [r radial(r^2)] - 6 |(p1, p2)| r > 0`` (the tangential terms
+  change the radial derivative by ``6 r (p1 sin(theta) + p2 cos(theta))``, bounded by that
+  conservatively). Points at ``r >= max_distortion_radius`` get NaN pixels and Jacobians like
+  points behind the camera, and back-projection never returns a ray beyond it.
 
 File formats (:func:`load_camera`, :func:`load_cameras`, :func:`save_camera`, :func:`save_cameras`):
 
@@ -56,6 +64,7 @@ import re
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +83,7 @@ ROTATION_TOL = 1e-4
 _UNDISTORT_MAX_ITER = 30
 _UNDISTORT_STEP_TOL = 1e-15
 _UNDISTORT_RESIDUAL_TOL = 1e-9  # normalised units; about 1e-6 px at f = 1000 px
+_ROOT_IMAG_TOL = 1e-6  # relative imaginary part below which a polynomial root counts as real
 _DEFAULT_TOML_NAME = "cam_01"
 _VOXELPOSE_KEYS = frozenset({"R", "T", "fx", "fy", "cx", "cy"})
 _JSON_KEYS = frozenset({"K", "R", "t", "width", "height", "dist"})
@@ -116,6 +126,22 @@ def _as_points(values: ArrayLike, dim: int, what: str) -> FloatArray:
     if arr.ndim == 0 or arr.shape[-1] != dim:
         raise CameraError(f"{what}: expected shape (..., {dim}), got {arr.shape}")
     return arr
+
+
+def _monotonic_radius(dist: FloatArray) -> float:
+    """Largest normalised radius up to which the distortion ``dist`` is monotonic along rays.
+
+    dist: (5,) OpenCV ``(k1, k2, p1, p2, k3)``. Returns the smallest positive root of
+    ``h(r) = 1 + 3 k1 r^2 + 5 k2 r^4 + 7 k3 r^6 - 6 |(p1, p2)| r`` (a lower bound on the
+    derivative of the distorted point's component along the ray direction), or ``inf`` when
+    h stays positive for all r > 0. Near-real complex roots (a double root touching zero, split
+    by rounding) count as roots, which errs on the safe side.
+    """
+    k1, k2, p1, p2, k3 = (float(v) for v in dist)
+    coeffs = [7.0 * k3, 0.0, 5.0 * k2, 0.0, 3.0 * k1, -6.0 * math.hypot(p1, p2), 1.0]
+    roots = np.roots(coeffs)  # leading zeros are stripped; constant-only -> no roots
+    real = roots.real[(roots.real > 0) & (np.abs(roots.imag) <= _ROOT_IMAG_TOL * np.abs(roots))]
+    return float(real.min()) if real.size else math.inf
 
 
 def _frozen(arr: FloatArray) -> FloatArray:
@@ -336,6 +362,24 @@ class Camera:
 
     # ---- distortion -----------------------------------------------------------------------
 
+    @cached_property
+    def max_distortion_radius(self) -> float:
+        """Normalised radius ``|(x_cam, y_cam)| / z`` beyond which points get no image (NaN pixels).
+
+        ``inf`` without distortion. Up to it the distortion is monotonic along every ray through
+        the principal point (see the module docstring); beyond it the polynomial may fold points
+        from outside the view back into the image, so they are treated like points behind the
+        camera. Computed once per camera.
+        """
+        return math.inf if self.dist is None else _monotonic_radius(self.dist)
+
+    def _in_model(self, x: FloatArray, y: FloatArray) -> BoolArray:
+        """Mask of normalised points inside the monotonic region. (...), (...) -> (...) bool"""
+        r_max = self.max_distortion_radius
+        if math.isinf(r_max):
+            return ~(np.isnan(x) | np.isnan(y))
+        return x * x + y * y < r_max * r_max
+
     def _distort(self, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Apply the distortion to normalised coordinates. (...), (...) -> (...), (...)"""
         assert self.dist is not None
@@ -374,8 +418,9 @@ class Camera:
 
         points: (..., 3) world points in metres.
         Returns pixels (..., 2) and depth (...) (camera-frame z, metres). Points with
-        depth <= 0 (behind the camera, or on its plane) get NaN pixels; their depth is returned
-        as is, so ``depth > 0`` tells them apart from NaN inputs.
+        depth <= 0 (behind the camera, or on its plane) and points beyond
+        :attr:`max_distortion_radius` get NaN pixels; their depth is returned as is, so
+        ``depth > 0`` tells points behind the camera apart from the others.
         """
         Xc = self.to_camera(points)
         z = Xc[..., 2]
@@ -384,6 +429,7 @@ class Camera:
         x = Xc[..., 0] * inv_z
         y = Xc[..., 1] * inv_z
         if self.dist is not None:
+            valid &= self._in_model(x, y)
             x, y = self._distort(x, y)
         K = self.K
         fx, s, fy = K[0, 0], K[0, 1], K[1, 1]
@@ -396,7 +442,8 @@ class Camera:
 
         points: (..., 3) world points in metres.
         Returns pixels (..., 2) (as :meth:`project`) and J (..., 2, 3) in pixels per metre,
-        distortion included. Points with depth <= 0 get NaN pixels and NaN Jacobians.
+        distortion included. Points with depth <= 0 or beyond :attr:`max_distortion_radius`
+        get NaN pixels and NaN Jacobians.
         """
         Xc = self.to_camera(points)
         z = Xc[..., 2]
@@ -407,6 +454,7 @@ class Camera:
         K = self.K
         fx, s, fy = K[0, 0], K[0, 1], K[1, 1]
         if self.dist is not None:
+            valid &= self._in_model(x, y)
             xd, yd, (a, b, c, d) = self._distort_jacobian(x, y)
             # M = [[fx, s], [0, fy]] @ [[a, b], [c, d]]
             m11, m12, m21, m22 = fx * a + s * c, fx * b + s * d, fy * c, fy * d
@@ -434,7 +482,8 @@ class Camera:
         """Pixels to undistorted normalised coordinates (x_cam / z, y_cam / z).
 
         pixels: (..., 2) -> x, y: (...). Newton iterations invert the distortion; where they do
-        not converge (outside the region where the model is invertible) the result is NaN.
+        not converge, or converge to a point beyond :attr:`max_distortion_radius` (the folded
+        branch of the polynomial, which :meth:`project` does not map), the result is NaN.
         """
         p = _as_points(pixels, 2, "pixels")
         K = self.K
@@ -456,7 +505,7 @@ class Camera:
                     break
             rx, ry = self._distort(x, y)
             residual = np.maximum(np.abs(rx - xd), np.abs(ry - yd))
-        bad = ~(residual <= _UNDISTORT_RESIDUAL_TOL)
+            bad = ~(residual <= _UNDISTORT_RESIDUAL_TOL) | ~self._in_model(x, y)
         x = np.where(bad, np.nan, x)
         y = np.where(bad, np.nan, y)
         return x, y
@@ -465,7 +514,8 @@ class Camera:
         """Remove lens distortion: the pixels an ideal pinhole camera with the same K would see.
 
         pixels: (..., 2) observed (distorted) pixels -> (..., 2) undistorted pixels. Without
-        distortion this is a copy. Pixels where the iterative inverse does not converge are NaN.
+        distortion this is a copy. Pixels where the iterative inverse does not converge, or has no
+        preimage within :attr:`max_distortion_radius`, are NaN.
         """
         x, y = self._undistorted_normalized(pixels)
         K = self.K

@@ -1,13 +1,14 @@
-"""The `embodied-pose` command line: retarget, synth, eval, demo, info."""
+"""The `embodied-pose` command line: retarget, synth, estimate, eval, demo, info."""
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import click
 import numpy as np
+
+from embodied_pose.json_output import write_json
 
 
 class _CleanErrors(click.Group):
@@ -16,7 +17,7 @@ class _CleanErrors(click.Group):
     def invoke(self, ctx: click.Context) -> object:
         try:
             return super().invoke(ctx)
-        except (ValueError, FileNotFoundError) as exc:
+        except (ValueError, OSError) as exc:
             if isinstance(exc, click.ClickException):
                 raise
             raise click.ClickException(str(exc)) from exc
@@ -29,10 +30,14 @@ def main() -> None:
 
 
 def _write_json(path: str | Path | None, data: dict) -> None:
-    if path is None:
-        return
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(data, indent=2, default=float))
+    if path is not None:
+        write_json(path, data)
+
+
+def _require_suffix(path: str, option: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse an output name whose suffix the writer would not honour (before anything is written)."""
+    if Path(path).suffix.lower() not in suffixes:
+        raise click.UsageError(f"{option} {path}: the file name must end in {' or '.join(suffixes)}")
 
 
 @main.command()
@@ -50,6 +55,7 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
     """Retarget a mocap file (BVH, ASF+AMC, AMASS npz) onto our skeleton and write a motion npz."""
     from embodied_pose.motion.retarget import retarget_file
 
+    _require_suffix(out, "--out", (".npz",))
     unit_arg: str | float | None = unit
     if unit is not None:
         try:
@@ -83,11 +89,14 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.motion.placement import place_in_scene
     from embodied_pose.observe.keypoint_file import save_keypoints
-    from embodied_pose.observe.synthetic import sample_camera, synthesize
+    from embodied_pose.observe.synthetic import frames_in_view, sample_camera, synthesize
     from embodied_pose.scene import load_scene
 
     if random_camera == (camera_path is not None):
         raise click.UsageError("give exactly one of --camera FILE and --random-camera")
+    _require_suffix(out, "--out", (".json", ".npz"))
+    if camera_out is not None:
+        _require_suffix(camera_out, "--camera-out", (".json", ".toml", ".yml", ".yaml"))
     motion = load_motion(motion_path)
     the_scene = load_scene(scene)
     if place:
@@ -101,6 +110,12 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
             click.echo(f"warning: the best camera found keeps the whole body in view in {frac:.0%} of frames")
     else:
         camera = load_camera(camera_path)
+        frac = float(np.mean(frames_in_view(camera, motion.joints())))
+        if frac == 0.0:
+            raise click.ClickException(f"{camera_path}: the camera never sees the whole body of {motion_path} "
+                                       "(behind the camera or outside the image in every frame)")
+        if frac < 1.0:
+            click.echo(f"warning: {camera_path} sees the whole body in only {frac:.0%} of the frames")
     obs = synthesize(motion, camera, the_scene, seed=seed)
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     save_keypoints(obs.keypoints, out)
@@ -114,7 +129,8 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
 def _load_prediction(path: str) -> dict:
     """A motion npz or an estimator result npz -> dict with joints (T,24,3), pose (T,75) or None,
     fps or None, body or None, failed, residual_force (or None)."""
-    from embodied_pose.motion.motion import MOTION_FORMAT, body_from_npz, load_motion, require_npz
+    from embodied_pose.motion.motion import MOTION_FORMAT, load_motion, require_npz
+    from embodied_pose.result import RESULT_FORMAT, load_result
 
     require_npz(path, "motion or result npz")
     try:
@@ -125,14 +141,12 @@ def _load_prediction(path: str) -> dict:
     if str(fields.get("format", "")) == MOTION_FORMAT or ("pose" in fields and "joints" not in fields):
         motion = load_motion(path)
         return {"joints": motion.joints(), "pose": motion.pose, "fps": motion.fps, "body": motion.body}
-    if "joints" not in fields:
-        raise click.ClickException(f"{path}: neither a motion npz nor a result npz (no 'pose' or 'joints' field)")
-    return {
-        "joints": fields["joints"], "pose": fields.get("pose"),
-        "fps": float(fields["fps_input"]) if "fps_input" in fields else None,
-        "body": body_from_npz(fields, path) if "height" in fields else None,
-        "failed": fields.get("failed"), "residual_force": fields.get("residual_force"),
-    }
+    if str(fields.get("format", "")) != RESULT_FORMAT:
+        raise click.ClickException(f"{path}: neither a motion npz nor an estimator result npz")
+    r = load_result(path)
+    physics = r.qpos.shape[1] > 0
+    return {"joints": r.joints, "pose": r.pose, "fps": r.fps_input, "body": r.body, "failed": r.failed,
+            "residual_force": r.residual_force if physics else None, "estimate_fps": r.fps}
 
 
 @main.command(name="eval")
@@ -155,8 +169,74 @@ def eval_cmd(pred: str, gt: str, scene: str | None, json_out: str | None) -> Non
     metrics = evaluate(p["joints"], truth.joints(), fps=p["fps"] or truth.fps, body=p["body"] or truth.body,
                        pred_pose=p["pose"], scene_sdf=the_scene, failed=p.get("failed"),
                        residual_force=p.get("residual_force"))
+    if "estimate_fps" in p:
+        metrics["FPS"] = float(p["estimate_fps"])
     click.echo(format_table({Path(pred).name: metrics}, transpose=True))
     _write_json(json_out, metrics)
+
+
+def _load_init_pose(path: str) -> np.ndarray:
+    """--init FILE: a motion npz (its first pose) or an npz with 'pose' (75,) or (T, 75)."""
+    from embodied_pose.motion.motion import require_npz
+
+    require_npz(path, "initial pose npz")
+    with np.load(path, allow_pickle=False) as data:
+        if "pose" not in data:
+            raise click.ClickException(f"{path}: field 'pose' is missing (expected (75,) or (T, 75))")
+        pose = np.asarray(data["pose"], dtype=float)
+    pose = pose[0] if pose.ndim == 2 else pose
+    if pose.shape != (75,):
+        raise click.ClickException(f"{path}: field 'pose' must be (75,) or (T, 75), got {data['pose'].shape}")
+    return pose
+
+
+@main.command()
+@click.option("--keypoints", "keypoints_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Keypoints JSON/npz (any supported format).")
+@click.option("--camera", "camera_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Camera file (JSON, Pose2Sim TOML, OpenCV YAML).")
+@click.option("--scene", default="empty", show_default=True, help="Scene JSON/MJCF file or built-in name.")
+@click.option("--height", type=float, default=1.75, show_default=True, help="Body height in metres.")
+@click.option("--mass", type=float, help="Body mass in kg (default: from height at BMI 22.5).")
+@click.option("--init", "init", default="auto", show_default=True,
+              help="'auto' (fit the first frames) or an npz with the first pose ('pose').")
+@click.option("--physics/--no-physics", default=True, show_default=True,
+              help="--no-physics runs the kinematic-only baseline.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
+def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None, init: str,
+             physics: bool, out: str, json_out: str | None) -> None:
+    """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
+    from tqdm import tqdm
+
+    from embodied_pose.body import Body
+    from embodied_pose.camera import load_camera
+    from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+    from embodied_pose.observe.keypoint_file import load_keypoints
+    from embodied_pose.scene import load_scene
+
+    _require_suffix(out, "--out", (".npz",))
+    seq = load_keypoints(keypoints_path)
+    camera = load_camera(camera_path)
+    if (seq.width, seq.height) != (camera.width, camera.height):
+        click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
+                   f"{camera.width}x{camera.height}")
+    kp = seq.ep12()
+    bad = ~np.isfinite(kp[..., :2]).all(axis=-1) | (kp[..., 2] < 0.1)
+    init_pose = init if init == "auto" else _load_init_pose(init)
+    body = Body(height, mass)
+    with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
+        result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
+                                   config=EstimatorConfig(physics=physics), init=init_pose, progress=bar.update)
+    result.save(out)
+    summary = result.summary()
+    summary.update(empty_frames=len(seq.empty_frames), frames_with_missing_points=int(bad.any(axis=1).sum()),
+                   init_frame=result.init_frame, timings_ms=result.timings_ms, out=out)
+    click.echo(f"{len(result)} frames -> {out} at {result.fps:.0f} frames/s (detector excluded)")
+    click.echo(f"coasted {summary['coasted_frames']} frames (too few keypoints), "
+               f"balance lost in {summary['failed_frames']}, {summary['empty_frames']} empty frames in the input")
+    click.echo("ms per frame: " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items()))
+    _write_json(json_out, summary)
 
 
 @main.command()

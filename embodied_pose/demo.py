@@ -9,13 +9,14 @@ observations (pixel error, missing and occluded points).
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from embodied_pose.json_output import write_json
 
 DEMO_CLIP = "cmu_02_01_walk.bvh"
 #: metrics shown by the demo (metrics.json holds all of them)
@@ -101,6 +102,6 @@ def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
         "observations": quality, "corruption_counts": obs.counts,
         "seconds": time.perf_counter() - start,
     }
-    (out_dir / "metrics.json").write_text(json.dumps(result, indent=2, default=float))
+    write_json(out_dir / "metrics.json", result)
     echo(f"wrote {out_dir}/motion.npz, keypoints.json, camera.json, metrics.json in {result['seconds']:.1f} s")
     return result

@@ -188,6 +188,61 @@ def test_undistort_gives_nan_where_the_model_folds() -> None:
     assert np.all(np.isnan(cam.rays(far)[1]))
 
 
+def test_distortion_does_not_fold_outside_points_into_the_image() -> None:
+    # k1 = -0.25: x (1 - 0.25 x^2) peaks at x = sqrt(4/3) (49.1 deg) and falls back after it, so
+    # the 58-deg point at x = 1.6 would land at u = 1008, inside the 45-deg point at u = 1120.
+    cam = Camera.from_fov(90, 1280, 720, dist=[-0.25, 0, 0, 0, 0])
+    assert cam.max_distortion_radius == pytest.approx(np.sqrt(4.0 / 3.0), rel=1e-12)
+    pts = np.array([[1.6, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, -1.2, 1.0], [1.0, 1.0, 1.0]])
+    pix, depth = cam.project(pts)
+    np.testing.assert_allclose(pix[1], [1120.0, 360.0])
+    assert np.all(np.isnan(pix[[0, 2, 3]])) and np.all(depth == 1.0)
+    np.testing.assert_array_equal(cam.in_image(pix), [False, True, False, False])
+    pix_j, J = cam.project_jacobian(pts)
+    np.testing.assert_array_equal(pix_j, pix)
+    assert np.all(np.isnan(J[[0, 2, 3]])) and np.all(np.isfinite(J[1]))
+    # along the image x axis u grows strictly with the angle until the points lose their image
+    x = np.linspace(0.0, 3.0, 3001)
+    u = cam.project(np.stack([x, np.zeros_like(x), np.ones_like(x)], axis=-1))[0][:, 0]
+    inside = x < cam.max_distortion_radius
+    assert np.all(np.diff(u[inside]) > 0) and np.all(np.isnan(u[~inside]))
+    assert Camera.from_fov(90, 1280, 720).max_distortion_radius == np.inf
+    assert _simple_camera(np.array([0.1, 0.01, 0.0, 0.0, 0.001])).max_distortion_radius == np.inf
+
+
+def test_monotonic_radius_with_tangential_terms_is_conservative() -> None:
+    cam = _general_camera(np.array([-0.3, 0.02, 4e-3, -3e-3, 0.0]))
+    r_max = cam.max_distortion_radius
+    radial_only = _general_camera(np.array([-0.3, 0.02, 0.0, 0.0, 0.0])).max_distortion_radius
+    assert 0.0 < r_max < radial_only < np.inf
+    theta = np.linspace(0.0, 2.0 * np.pi, 73)
+    r = np.linspace(0.0, r_max, 2001)[:-1]
+    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    xd, yd = cam._distort(r * c, r * s)
+    along = xd * c + yd * s  # distorted point's component along its ray direction
+    assert np.all(np.diff(along, axis=1) > 0)
+
+
+def test_undistort_and_rays_agree_with_the_monotonic_region() -> None:
+    cam = Camera.from_fov(90, 1280, 720, dist=[-0.25, 0, 0, 0, 0])
+    r_max = cam.max_distortion_radius
+    rd_max = r_max * (1.0 - 0.25 * r_max**2)  # largest distorted radius with a preimage
+    rng = np.random.default_rng(11)
+    pix = rng.uniform([0.0, 0.0], [1280.0, 720.0], size=(400, 2))
+    rd = np.linalg.norm((pix - [640.0, 360.0]) / 640.0, axis=-1)
+    assert np.any(rd > rd_max) and np.any(rd < rd_max)
+    und = cam.undistort_pixels(pix)
+    origins, dirs = cam.rays(pix)
+    ok = np.isfinite(dirs).all(axis=-1)
+    np.testing.assert_array_equal(np.isfinite(und).all(axis=-1), ok)
+    assert np.all(rd[~ok] > 0.99 * rd_max) and np.all(ok[rd < 0.99 * rd_max])
+    assert np.all(np.linalg.norm((und[ok] - [640.0, 360.0]) / 640.0, axis=-1) < r_max)
+    back, _ = cam.project(origins[ok] + 3.0 * dirs[ok])
+    np.testing.assert_allclose(back, pix[ok], rtol=0, atol=1e-6)
+    # a pixel whose Newton iterate lands on the folded branch has no ray either
+    assert np.all(np.isnan(cam.undistort_pixels([[640.0 + 640.0 * 0.9, 360.0]])))  # was u = -865
+
+
 # ---- look_at / from_fov ---------------------------------------------------------------------
 
 

@@ -351,9 +351,26 @@ def test_format_table():
     assert "SR [fraction]" in side
 
 
+def test_evaluate_shape_errors_name_the_wrong_array_and_the_shapes():
+    j = np.zeros((5, 24, 3))
+    cases = [
+        (np.zeros((5, 17, 3)), j, r"got pred_joints \(5, 17, 3\) and gt_joints \(5, 24, 3\): pred_joints is not"),
+        (j, np.zeros((5, 24)), r"got pred_joints \(5, 24, 3\) and gt_joints \(5, 24\): gt_joints is not"),
+        (j[:, :3], j[:, :, :2],
+         r"got pred_joints \(5, 3, 3\) and gt_joints \(5, 24, 2\): pred_joints and gt_joints are not"),
+        (j, j[:4], r"got pred_joints \(5, 24, 3\) and gt_joints \(4, 24, 3\): different numbers of frames, 5 and 4"),
+    ]
+    for pred, gt, pattern in cases:
+        with pytest.raises(ValueError, match=r"^pred_joints and gt_joints must both be \(T, 24, 3\), " + pattern):
+            evaluate(pred, gt, fps=30.0, body=Body())
+    m = _walk(T=5)
+    with pytest.raises(ValueError, match=r"scene_points must be \(P, 3\) or \(T, P, 3\), got \(7, 2\)"):
+        evaluate(m.joints(), m.joints(), fps=30.0, body=m.body, pred_pose=m.pose, scene_points=np.zeros((7, 2)))
+
+
 def test_evaluate_accepts_a_scene_and_ignores_its_floor():
-    primitives = pytest.importorskip("embodied_pose.scene.primitives")
-    pytest.importorskip("embodied_pose.scene.sdf")
+    from embodied_pose.scene import primitives
+
     body = Body()
     pose = np.zeros((4, 75))
     pose[:, 2] = body.offsets[0][2]

@@ -165,6 +165,27 @@ def elementary_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
     return np.stack([np.stack(r, -1) for r in rows], -2)
 
 
+def frame_with_z_axis(axis: np.ndarray) -> np.ndarray:
+    """Right-handed orthonormal frames whose third column is the unit ``axis``.
+
+    axis: (..., 3) non-zero finite directions -> (..., 3, 3) rotations R with
+    ``R[..., :, 2] = axis / |axis|``. The first column is ``u x e_k`` normalised, e_k the coordinate
+    axis along which |u| is smallest (the first one on ties), and the second ``u x`` the first.
+    Raises ValueError for a zero or non-finite axis.
+    """
+    v = np.asarray(axis, dtype=float)
+    if v.shape[-1:] != (3,):
+        raise ValueError(f"axis must have shape (..., 3), got {v.shape}")
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(norm) & (norm > 0.0)):
+        raise ValueError("axis must be a finite non-zero direction")
+    u = v / norm
+    helper = np.eye(3)[np.argmin(np.abs(u), axis=-1)]
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    return np.stack([e1, np.cross(u, e1), u], axis=-1)
+
+
 def euler_to_matrix(angles: np.ndarray, order: str = "xyz") -> np.ndarray:
     """Intrinsic Euler angles: R = R_{order[0]}(a0) @ R_{order[1]}(a1) @ R_{order[2]}(a2).
 

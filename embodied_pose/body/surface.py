@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from embodied_pose.body.kinematics import Kinematics, forward_kinematics
+from embodied_pose.body.rotations import frame_with_z_axis
 from embodied_pose.body.skeleton import NUM_JOINTS, Body
 
 _GOLDEN_FRACTION = (np.sqrt(5.0) - 1.0) / 2.0  # 1 / phi
@@ -50,20 +51,12 @@ def _allocate(areas: np.ndarray, total: int, minimum: int) -> np.ndarray:
     return counts + base
 
 
-def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors completing the unit vector u (3,) to a right-handed orthonormal frame."""
-    helper = np.eye(3)[int(np.argmin(np.abs(u)))]
-    e1 = np.cross(u, helper)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(u, e1)
-
-
 def _capsule_lattice(a: np.ndarray, b: np.ndarray, r: float, m: int, offset: np.ndarray) -> np.ndarray:
     """m Fibonacci-lattice points on the capsule (a (3,), b (3,), r). offset (2,) in [0, 1). -> (m, 3)"""
     axis = b - a
     length = float(np.linalg.norm(axis))
     u = axis / length if length > 1e-12 else np.array([0.0, 0.0, 1.0])
-    e1, e2 = _perpendicular_basis(u)
+    e1, e2, _ = frame_with_z_axis(u).T  # two unit vectors completing u to a right-handed frame
     k = np.arange(m)
     s = (k + offset[0]) / m * (length + 2.0 * r)
     axial = s - r  # position along the axis from a, in [-r, L + r]

@@ -16,6 +16,7 @@ All functions broadcast over leading dimensions ``...``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cache
 
 import numpy as np
@@ -57,11 +58,17 @@ def matrix_to_euler(R: np.ndarray, order: str) -> np.ndarray:
     return angles
 
 
-def _order_groups(indices: HumanoidIndices) -> dict[str, np.ndarray]:
+def hinge_order_groups(orders: Sequence[str]) -> dict[str, np.ndarray]:
+    """Joints grouped by hinge order. orders: (n,) one order per joint -> {order: (k,) int indices
+    into ``orders``}, orders and indices in first-seen order."""
     groups: dict[str, list[int]] = {}
-    for j, order in enumerate(indices.hinge_order):
+    for j, order in enumerate(orders):
         groups.setdefault(order, []).append(j)
     return {o: np.array(js) for o, js in groups.items()}
+
+
+def _order_groups(indices: HumanoidIndices) -> dict[str, np.ndarray]:
+    return hinge_order_groups(indices.hinge_order)
 
 
 def local_rotations_to_hinges(R: np.ndarray, indices: HumanoidIndices) -> np.ndarray:

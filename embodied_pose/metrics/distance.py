@@ -11,23 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from embodied_pose.geometry import point_segment_distance
 from embodied_pose.metrics.common import MM_PER_M, PerFrame, per_frame
+
+__all__ = ["capsule_distance", "chamfer_one_way", "point_segment_distance", "surface_distance"]
 
 #: points x capsules handled per block in `chamfer_one_way` (bounds the temporary memory)
 _BLOCK = 1 << 17
-
-
-def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points to segments, broadcasting. points, a, b: (..., 3) -> (...) metres"""
-    p = np.asarray(points, dtype=float)
-    a = np.asarray(a, dtype=float)
-    ab = np.asarray(b, dtype=float) - a
-    ap = p - a
-    denom = np.einsum("...c,...c->...", ab, ab)
-    num = np.einsum("...c,...c->...", ap, ab)
-    t = np.clip(np.divide(num, denom, out=np.zeros(np.broadcast_shapes(num.shape, denom.shape)),
-                          where=denom > 0.0), 0.0, 1.0)
-    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
 
 
 def capsule_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray, r: np.ndarray) -> np.ndarray:

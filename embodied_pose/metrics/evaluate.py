@@ -122,8 +122,16 @@ def evaluate(
     """
     pred = np.asarray(pred_joints, dtype=float)
     gt = np.asarray(gt_joints, dtype=float)
-    if pred.ndim != 3 or pred.shape[1:] != (24, 3) or pred.shape != gt.shape:
-        raise ValueError(f"pred_joints and gt_joints must both be (T, 24, 3), got {pred.shape} and {gt.shape}")
+    wrong = [name for name, a in (("pred_joints", pred), ("gt_joints", gt)) if a.ndim != 3 or a.shape[1:] != (24, 3)]
+    if wrong or pred.shape != gt.shape:
+        if wrong:
+            why = " and ".join(wrong) + (" is" if len(wrong) == 1 else " are") + " not (T, 24, 3)"
+        else:
+            why = f"different numbers of frames, {pred.shape[0]} and {gt.shape[0]}"
+        raise ValueError(
+            f"pred_joints and gt_joints must both be (T, 24, 3), got pred_joints {pred.shape} and gt_joints "
+            f"{gt.shape}: {why}"
+        )
     T = pred.shape[0]
     valid = np.all(np.isfinite(pred), axis=(1, 2)) & np.all(np.isfinite(gt), axis=(1, 2))
     pose = None
@@ -173,6 +181,8 @@ def evaluate(
             out["scene_pen_mm_penetrating"] = scene["mean_depth_penetrating_mm"]
         if scene_points is not None:
             cloud = np.asarray(scene_points, dtype=float)
+            if cloud.ndim not in (2, 3) or cloud.shape[-1] != 3:
+                raise ValueError(f"scene_points must be (P, 3) or (T, P, 3), got {cloud.shape}")
             if cloud.ndim == 3:
                 if cloud.shape[0] != T:
                     raise ValueError(f"scene_points (T, P, 3) must have T = {T}, got {cloud.shape}")

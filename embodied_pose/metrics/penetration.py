@@ -21,17 +21,15 @@ from collections.abc import Callable
 
 import numpy as np
 
+from embodied_pose.geometry import floor_distance
 from embodied_pose.metrics.common import MM_PER_M
+
+__all__ = ["PENETRATION_THRESHOLD", "SDF", "floor_distance", "penetration", "penetration_depth"]
 
 SDF = Callable[[np.ndarray], np.ndarray]  #: points (..., 3) -> signed distances (...), metres
 
 PENETRATION_THRESHOLD = 0.1  #: metres; deeper frames count towards the penetration frequency
 _BLOCK = 1 << 18  # points per SDF call
-
-
-def floor_distance(points: np.ndarray) -> np.ndarray:
-    """Signed distance to the floor z = 0 (the half-space below it is solid). (..., 3) -> (...)"""
-    return np.asarray(points, dtype=float)[..., 2]
 
 
 def penetration_depth(surface_points: np.ndarray, sdf: SDF) -> np.ndarray:

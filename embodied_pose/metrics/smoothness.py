@@ -9,10 +9,10 @@ Foot skating (definition used here): the foot joints are L/R ankle (7, 8) and L/
 Joint j is *in contact* at frame t when its height z is below its contact height h_j. For every
 pair of consecutive frames (t, t+1) in which joint j is in contact at both, the skate is the
 horizontal (xy) displacement ``||xy_j(t+1) - xy_j(t)||``. `foot_skating` reports the mean skate over
-all such (joint, frame pair) contacts in mm per frame (0 when there is no contact; the count of
-contacts comes with it). Default contact heights are each joint's height when standing flat in the
-rest pose plus a 3 cm margin (`contact_heights`); for the default 1.75 m body that is 9.8 cm for
-the ankles and 6.9 cm for the feet.
+all such (joint, frame pair) contacts in mm per frame (NaN when there is no contact: the skate is
+then undefined, not zero; the count of contacts comes with it). Default contact heights are each
+joint's height when standing flat in the rest pose plus a 3 cm margin (`contact_heights`); for the
+default 1.75 m body that is 9.8 cm for the ankles and 6.9 cm for the feet.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def contact_heights(body: Body | None = None, margin: float = CONTACT_MARGIN) ->
 
 class FootSkate(NamedTuple):
     """per_frame (T - 1,): mean skate over the joints in contact across (t, t+1), NaN where none;
-    mean: mean over all (joint, frame pair) contacts (0 when none); contacts: their number."""
+    mean: mean over all (joint, frame pair) contacts (NaN when none); contacts: their number."""
 
     per_frame: np.ndarray
     mean: float
@@ -94,7 +94,7 @@ def foot_skating(
 
     joints: (T, 24, 3) metres, z up, floor z = 0; contact_height: scalar or (4,) per FOOT_JOINTS
     (default `contact_heights()`); fps only for per_second (mm/s instead of mm/frame).
-    -> FootSkate, mm per frame
+    -> FootSkate, mm per frame (mean NaN and contacts 0 when no foot joint is in contact)
     """
     x = as_joint_sequence(joints, "joints")
     if x.ndim != 3:

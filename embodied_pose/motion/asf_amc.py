@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from embodied_pose.body.rotations import elementary_rotation
+from embodied_pose.body.rotations import euler_to_matrix
 from embodied_pose.motion.skeletal import Y_UP_TO_Z_UP, MotionFileError, SkeletalMotion, standing_height
 
 __all__ = ["AsfBone", "AsfSkeleton", "AmcFrames", "read_asf", "read_amc", "read_asf_amc", "euler_matrix"]
@@ -48,26 +48,28 @@ __all__ = ["AsfBone", "AsfSkeleton", "AmcFrames", "read_asf", "read_amc", "read_
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
-def _axis_rotations(axis: int, angles_rad: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotations about x (0), y (1) or z (2) for angles (N,) in radians."""
-    return elementary_rotation("xyz"[axis], angles_rad)
-
-
 def euler_matrix(angles_rad: np.ndarray, order: str) -> np.ndarray:
     """Rotation matrices applying elementary rotations in ``order`` (first letter first).
 
+    Acclaim's "applied in order" is :func:`~embodied_pose.body.rotations.euler_to_matrix` with the
+    order (and the angles) reversed: ``XYZ`` is ``euler_to_matrix((az, ay, ax), "zyx")``. Orders of
+    one or two letters (bones with fewer rotation dofs) are padded with zero-angle rotations, which
+    are exact identities.
+
     Args:
         angles_rad: (N, len(order)) angles in radians, column k about axis ``order[k]``.
-        order: axis letters, e.g. ``"XYZ"`` (gives ``Rz @ Ry @ Rx``) or ``"ZX"``.
+        order: up to three axis letters, e.g. ``"XYZ"`` (gives ``Rz @ Ry @ Rx``) or ``"ZX"``.
 
     Returns:
         (N, 3, 3) rotation matrices.
     """
     angles_rad = np.atleast_2d(np.asarray(angles_rad, dtype=np.float64))
-    R = np.broadcast_to(np.eye(3), (angles_rad.shape[0], 3, 3)).copy()
-    for k, letter in enumerate(order.lower()):
-        R = _axis_rotations(_AXES[letter], angles_rad[:, k]) @ R
-    return R
+    letters = order.lower()
+    if len(letters) > 3 or any(c not in _AXES for c in letters) or angles_rad.shape[1:] != (len(letters),):
+        raise ValueError(f"euler_matrix: order {order!r} does not fit angles of shape {angles_rad.shape}")
+    n_pad = 3 - len(letters)
+    padded = np.concatenate([np.zeros((angles_rad.shape[0], n_pad)), angles_rad[:, ::-1]], axis=1)
+    return euler_to_matrix(padded, "x" * n_pad + letters[::-1])
 
 
 @dataclass
@@ -189,9 +191,12 @@ def read_asf(path: str | Path, *, unit_scale: float | None = None) -> AsfSkeleto
 
     def num(tok: str, ln: int) -> float:
         try:
-            return float(tok)
+            value = float(tok)
         except ValueError:
             raise MotionFileError(path, f"non-numeric value {tok!r}", line=ln) from None
+        if not math.isfinite(value):
+            raise MotionFileError(path, f"non-finite value {tok!r}", line=ln)
+        return value
 
     # --- units ---------------------------------------------------------------------------------
     units = {"mass": "1.0", "length": "1.0", "angle": "deg"}
@@ -390,8 +395,11 @@ def parse_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcFrames:
     """Parse an AMC file against its skeleton (no FK).
 
     Raises:
-        MotionFileError: unknown bones, wrong value counts, non-numeric values, a bone missing from
-            a frame, values before the first frame number (the message names the line/frame).
+        MotionFileError: unknown bones, wrong value counts, non-numeric or non-finite (``nan``,
+            ``inf``) values, a bone missing from a frame, values before the first frame number.
+            The message names the file, the line and the frame by the number the AMC file gives
+            it (``AMC frame 1`` for the first frame of a CMU file); ``frame`` holds the 0-based
+            index.
     """
     path = str(path)
     try:
@@ -407,15 +415,16 @@ def parse_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcFrames:
     frame_start_line = 0
     seen: set[str] = set()
 
+    def error(message: str, line: int, number: int | None = None) -> MotionFileError:
+        """Error at ``line`` in AMC frame ``number`` (default: the current frame)."""
+        index = len(frame_numbers) - 1 if number is None else len(frame_numbers)
+        number = frame_numbers[-1] if number is None else number
+        return MotionFileError(path, message, line=line, frame=index, frame_label=f"AMC frame {number}")
+
     def close_frame() -> None:
         if frame_numbers and seen != expected:
             missing = sorted(expected - seen)
-            raise MotionFileError(
-                path,
-                f"frame {frame_numbers[-1]} lacks bone(s) {', '.join(missing)}",
-                line=frame_start_line,
-                frame=len(frame_numbers) - 1,
-            )
+            raise error(f"the frame lacks bone(s) {', '.join(missing)}", frame_start_line)
 
     for i, raw in enumerate(lines, start=1):
         s = _strip(raw)
@@ -433,9 +442,7 @@ def parse_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcFrames:
             close_frame()
             n = int(toks[0])
             if frame_numbers and n != frame_numbers[-1] + 1:
-                raise MotionFileError(
-                    path, f"frame number {n} follows {frame_numbers[-1]}", line=i, frame=len(frame_numbers)
-                )
+                raise error(f"frame number {n} follows {frame_numbers[-1]}", i, number=n)
             frame_numbers.append(n)
             frame_start_line = i
             seen = set()
@@ -444,26 +451,21 @@ def parse_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcFrames:
             raise MotionFileError(path, f"values before the first frame number: {s!r}", line=i)
         bone = toks[0].lower()
         if bone not in dof_count:
-            raise MotionFileError(path, f"unknown bone {toks[0]!r}", line=i, frame=len(frame_numbers) - 1)
+            raise error(f"unknown bone {toks[0]!r}", i)
         if len(toks) - 1 != dof_count[bone]:
-            raise MotionFileError(
-                path,
-                f"bone {toks[0]!r} has {len(toks) - 1} values, the ASF declares {dof_count[bone]} dofs",
-                line=i,
-                frame=len(frame_numbers) - 1,
-            )
+            raise error(f"bone {toks[0]!r} has {len(toks) - 1} values, the ASF declares {dof_count[bone]} dofs", i)
         if bone in seen:
-            raise MotionFileError(path, f"bone {toks[0]!r} given twice", line=i, frame=len(frame_numbers) - 1)
+            raise error(f"bone {toks[0]!r} given twice", i)
         if bone in values:
             seen.add(bone)
             values[bone].append(toks[1:])
             for t in toks[1:]:
                 try:
-                    float(t)
+                    value = float(t)
                 except ValueError:
-                    raise MotionFileError(
-                        path, f"non-numeric value {t!r}", line=i, frame=len(frame_numbers) - 1
-                    ) from None
+                    raise error(f"non-numeric value {t!r} for bone {toks[0]!r}", i) from None
+                if not math.isfinite(value):
+                    raise error(f"non-finite value {t!r} for bone {toks[0]!r}", i)
     close_frame()
     if not frame_numbers:
         raise MotionFileError(path, "no frames (is this an AMC file?)")

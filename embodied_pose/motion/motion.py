@@ -1,8 +1,8 @@
 """`Motion`: a pose sequence on our skeleton for one body, and its npz file format.
 
-Motion npz fields: ``pose`` (T, 75) float, ``fps`` scalar, ``height`` scalar (m), ``mass`` scalar (kg),
-optional ``segment_scale`` (24,), optional ``joint_offsets`` (24, 3), optional ``name`` (str),
-``format`` = "embodied-pose-motion", ``version`` = 1.
+Motion npz fields: ``pose`` (T, 75) float with T >= 1, ``fps`` scalar, ``height`` scalar (m), ``mass``
+scalar (kg), optional ``segment_scale`` (24,), optional ``joint_offsets`` (24, 3), optional ``name``
+(str), ``format`` = "embodied-pose-motion", ``version`` = 1. The scalars must be 0-d finite numbers.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ class MotionError(ValueError):
 
 @dataclass(frozen=True, eq=False)
 class Motion:
-    """pose (T, 75) on `body`, sampled at `fps` frames per second."""
+    """pose (T, 75), T >= 1 frames, on `body`, sampled at `fps` (finite, > 0) frames per second."""
 
     pose: np.ndarray
     fps: float
@@ -35,6 +35,8 @@ class Motion:
         pose = np.asarray(self.pose, dtype=float)
         if pose.ndim != 2:
             raise MotionError(f"Motion.pose must be (T, 75), got shape {pose.shape}")
+        if len(pose) < 1:
+            raise MotionError(f"Motion.pose must hold at least one frame, got shape {pose.shape}")
         object.__setattr__(self, "pose", check_pose(pose, "Motion.pose"))
         if not np.isfinite(self.fps) or self.fps <= 0:
             raise MotionError(f"Motion.fps must be positive, got {self.fps}")
@@ -57,7 +59,7 @@ class Motion:
         return keypoints_from_joints(self.joints())
 
     def slice(self, start: int, stop: int | None = None) -> Motion:
-        """Frames start..stop as a new Motion."""
+        """Frames start..stop as a new Motion (MotionError when that leaves no frame)."""
         return Motion(self.pose[start:stop], self.fps, self.body, self.name, dict(self.meta))
 
     def save(self, path: str | Path) -> None:
@@ -74,16 +76,37 @@ class Motion:
         np.savez_compressed(Path(path), **fields)
 
 
+def _scalar_field(data: dict | np.lib.npyio.NpzFile, key: str, path: str | Path) -> float:
+    """The finite number stored as the 0-d array ``data[key]``; MotionError naming file and field."""
+    if key not in data:
+        raise MotionError(f"{path}: field {key!r} is missing")
+    value = np.asarray(data[key])
+    if value.ndim != 0:
+        raise MotionError(f"{path}: field {key!r} must be a scalar, got an array of shape {value.shape}")
+    if value.dtype.kind not in "iuf":
+        raise MotionError(f"{path}: field {key!r} must be a number, got {value.dtype} value {value.item()!r}")
+    number = float(value)
+    if not np.isfinite(number):
+        raise MotionError(f"{path}: field {key!r} must be finite, got {number}")
+    return number
+
+
 def body_from_npz(data: dict | np.lib.npyio.NpzFile, path: str | Path) -> Body:
-    """Rebuild the Body stored in a motion or result npz (height, mass, optional scales)."""
-    for key in ("height", "mass"):
-        if key not in data:
-            raise MotionError(f"{path}: field {key!r} is missing")
-    return Body(
-        float(data["height"]), float(data["mass"]),
-        segment_scale=data["segment_scale"] if "segment_scale" in data else None,
-        joint_offsets=data["joint_offsets"] if "joint_offsets" in data else None,
-    )
+    """Rebuild the Body stored in a motion or result npz (height, mass, optional scales).
+
+    height, mass: 0-d finite numbers; segment_scale (24,), joint_offsets (24, 3) optional.
+    Raises MotionError naming ``path`` (once) and the field.
+    """
+    height = _scalar_field(data, "height", path)
+    mass = _scalar_field(data, "mass", path)
+    try:
+        return Body(
+            height, mass,
+            segment_scale=data["segment_scale"] if "segment_scale" in data else None,
+            joint_offsets=data["joint_offsets"] if "joint_offsets" in data else None,
+        )
+    except ValueError as exc:
+        raise MotionError(f"{path}: {exc}") from exc
 
 
 def require_npz(path: str | Path, what: str = "npz file") -> None:
@@ -108,12 +131,10 @@ def load_motion(path: str | Path) -> Motion:
     with data:
         if "pose" not in data:
             raise MotionError(f"{path}: field 'pose' is missing (fields: {', '.join(data.files)})")
-        if "fps" not in data:
-            raise MotionError(f"{path}: field 'fps' is missing")
+        fps = _scalar_field(data, "fps", path)
+        body = body_from_npz(data, path)  # its errors name the file already
         try:
-            return Motion(
-                pose=data["pose"], fps=float(data["fps"]), body=body_from_npz(data, path),
-                name=str(data["name"]) if "name" in data else path.stem,
-            )
+            name = str(data["name"]) if "name" in data else path.stem
+            return Motion(pose=data["pose"], fps=fps, body=body, name=name)
         except ValueError as exc:
             raise MotionError(f"{path}: {exc}") from exc

@@ -8,21 +8,41 @@ arc between their quaternions.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from embodied_pose.body.rotations import axis_angle_to_quaternion, quaternion_to_axis_angle
 
-__all__ = ["sample_times", "resample_linear", "resample_axis_angle", "slerp"]
+__all__ = ["MAX_FPS_OUT", "check_fps_out", "sample_times", "resample_linear", "resample_axis_angle", "slerp"]
+
+MAX_FPS_OUT = 1000.0
+"""Highest output frame rate (frames per second) a resampling may produce."""
+
+
+def check_fps_out(fps_out: float) -> float:
+    """``fps_out`` as a float if it is a finite rate in (0, MAX_FPS_OUT], else ValueError."""
+    try:
+        rate = float(fps_out)
+    except (TypeError, ValueError):
+        raise ValueError(f"fps_out must be a number of frames per second, got {fps_out!r}") from None
+    if not (math.isfinite(rate) and 0.0 < rate <= MAX_FPS_OUT):
+        raise ValueError(
+            f"fps_out must be a finite frame rate in (0, {MAX_FPS_OUT:g}] frames per second, got {fps_out!r}"
+        )
+    return rate
 
 
 def sample_times(num_frames: int, fps_in: float, fps_out: float, start: float = 0.0) -> np.ndarray:
     """Output times ``start + k / fps_out`` that lie within the source clip.
 
-    num_frames: T source frames at ``fps_in`` (covering 0 .. (T - 1) / fps_in seconds).
+    num_frames: T source frames at ``fps_in`` (finite, > 0; covering 0 .. (T - 1) / fps_in
+    seconds); fps_out: finite, in (0, :data:`MAX_FPS_OUT`] (ValueError otherwise).
     -> (K,) seconds, K >= 1 (the single time ``start`` when the clip is shorter than a frame)
     """
-    if not fps_in > 0 or not fps_out > 0:
-        raise ValueError(f"frame rates must be positive, got fps_in={fps_in}, fps_out={fps_out}")
+    if not (math.isfinite(fps_in) and fps_in > 0):
+        raise ValueError(f"fps_in must be a finite positive frame rate, got {fps_in!r}")
+    fps_out = check_fps_out(fps_out)
     end = (num_frames - 1) / fps_in
     count = int(np.floor((end - start) * fps_out + 1e-9)) + 1
     return start + np.arange(max(count, 1)) / fps_out

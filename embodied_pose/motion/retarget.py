@@ -67,7 +67,7 @@ from embodied_pose.body.smpl import SMPL_TO_BODY
 from embodied_pose.body.surface import capsules_world
 from embodied_pose.motion.landmarks import LANDMARK_JOINTS, LandmarkTable, find_table
 from embodied_pose.motion.motion import Motion
-from embodied_pose.motion.resample import resample_axis_angle, resample_linear, sample_times
+from embodied_pose.motion.resample import check_fps_out, resample_axis_angle, resample_linear, sample_times
 from embodied_pose.motion.skeletal import SkeletalMotion
 
 if TYPE_CHECKING:
@@ -113,6 +113,10 @@ class RetargetError(ValueError):
 #: joints; the right joints mirror them (y -> -y turns (x, y, z) into (-x, y, -z)). Signs: knee
 #: flexion +y, ankle dorsiflexion (toes up) -y, spine forward bend +y, left elbow flexion -z
 #: (forearm forwards from the T-pose), left-hip abduction +x.
+#: Used only by ``limits='axis_angle'``. This is a different parameterisation from the humanoid's
+#: ``embodied_pose.humanoid.mjcf.JOINT_RANGES_DEG`` (hinge angles, composed in each joint's hinge
+#: order), which the default ``limits='humanoid'`` uses: the two tables are not interchangeable,
+#: and the mirror rule is the same one (x and z ranges negated and swapped, y kept).
 JOINT_LIMITS_DEG: dict[int, tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None] = {
     1: None,  # L_hip: a ball joint; dance and cartwheels need more than a box would allow
     3: ((-60.0, 60.0), (-60.0, 75.0), (-60.0, 60.0)),  # spine1
@@ -172,21 +176,18 @@ class _HingeLimits:
     def __init__(self) -> None:
         from embodied_pose.body.rotations import euler_to_matrix
         from embodied_pose.humanoid.mjcf import HINGE_ORDER, joint_ranges_deg
-        from embodied_pose.humanoid.qpos import matrix_to_euler
+        from embodied_pose.humanoid.qpos import hinge_order_groups, matrix_to_euler
 
         self._to_euler = matrix_to_euler
         self._from_euler = euler_to_matrix
-        by_order: dict[str, list[int]] = {}
-        for j in range(1, NUM_JOINTS):
-            by_order.setdefault(HINGE_ORDER[JOINT_NAMES[j]], []).append(j)
         groups = []
-        for order, joints in by_order.items():
+        for order, idx in hinge_order_groups([HINGE_ORDER[name] for name in JOINT_NAMES[1:]]).items():
             perm = ["xyz".index(c) for c in order]
-            box = np.deg2rad(np.array([joint_ranges_deg(JOINT_NAMES[j]) for j in joints]))  # (n, 3 axes, 2)
+            box = np.deg2rad(np.array([joint_ranges_deg(JOINT_NAMES[j + 1]) for j in idx]))  # (n, 3 axes, 2)
             lo, hi = box[:, perm, 0], box[:, perm, 1]  # in order position
             lo[:, 1] = np.maximum(lo[:, 1], -_MIDDLE_MAX)
             hi[:, 1] = np.minimum(hi[:, 1], _MIDDLE_MAX)
-            groups.append((order, np.array(joints) - 1, lo, hi))
+            groups.append((order, idx, lo, hi))  # idx: joint - 1, the slot in the 23 local rotations
         self.groups = tuple(groups)
 
     def _angles(self, aa: np.ndarray) -> list[np.ndarray]:
@@ -942,6 +943,23 @@ def _targets_at(
     return lm
 
 
+def _check_finite_positions(skeletal: SkeletalMotion) -> None:
+    """RetargetError naming the source and its first frame with a NaN / inf joint position.
+
+    skeletal.positions: (T, J, 3). The IK would otherwise average such frames away silently.
+    """
+    bad = ~np.isfinite(skeletal.positions).all(axis=-1)  # (T, J)
+    if np.any(bad):
+        frame, joint = (int(i) for i in np.argwhere(bad)[0])
+        count = int(bad.any(axis=1).sum())
+        first = skeletal.meta.get("first_frame_number")
+        numbered = f", numbered {int(first) + frame} in the file" if first is not None else ""
+        raise RetargetError(
+            f"{skeletal.source or 'motion'}: non-finite joint position in frame {frame} (0-based{numbered}) "
+            f"at joint {skeletal.names[joint]!r} ({count} of {skeletal.num_frames} frames affected)"
+        )
+
+
 def retarget(
     skeletal: SkeletalMotion,
     *,
@@ -957,7 +975,8 @@ def retarget(
     """Retarget a source motion onto our skeleton (see the module docstring for the steps).
 
     skeletal: world joint positions (metres, z up) from a mocap reader; body: our body (None:
-    estimated from the source, with fitted segment scales); fps_out: output frame rate; progress:
+    estimated from the source, with fitted segment scales); fps_out: output frame rate, finite and in
+    (0, :data:`~embodied_pose.motion.resample.MAX_FPS_OUT`] (ValueError otherwise); progress:
     tqdm bar over the IK frames; height: `Body.height` (m) to use instead of the estimate (the
     segment scales are still fitted to the source); scale_segments: fit `segment_scale` when the
     body is estimated; drop_rest_frame: True drops frame 0, False nothing, None (default) the
@@ -973,6 +992,8 @@ def retarget(
     ``landmark_error_max`` (m), ``ik_seconds``, ``seconds``, ``notes``.
     """
     t_start = time.perf_counter()
+    fps_out = check_fps_out(fps_out)
+    _check_finite_positions(skeletal)
     family = skeletal.meta.get("family")
     try:
         table = find_table(skeletal.names, family)
@@ -1090,9 +1111,11 @@ def amass_to_motion(
     R_root = R_root_smpl C^T and every local joint rotation is conjugated, R_j = C R_j_smpl C^T,
     i.e. the axis-angle vector is rotated: r_j = C r_j_smpl. AMASS' world is already z up, so
     nothing else turns. The root translation is SMPL's pelvis, ``trans + SMPL_PELVIS_REST``; the
-    clip is then resampled to ``fps_out`` (slerp for rotations) and stood on the floor like
-    :func:`retarget` does. body: our body (None: ``Body(height)``; SMPL betas are not converted).
+    clip is then resampled to ``fps_out`` (finite, in (0, 1000], else ValueError; slerp for
+    rotations) and stood on the floor like :func:`retarget` does. body: our body (None:
+    ``Body(height)``; SMPL betas are not converted).
     """
+    fps_out = check_fps_out(fps_out)
     body = body or Body(height)
     C = SMPL_TO_BODY
     root = matrix_to_axis_angle(axis_angle_to_matrix(amass.root_orient) @ C.T)
@@ -1148,8 +1171,10 @@ def retarget_file(
     height: subject stature (m) instead of the estimate; fps_out: output rate; unit, up: BVH reader
     overrides; fps_in: source frame rate override (default: the file's, or the reader's
     ``fps_suggested`` for files known to carry a wrong header, e.g. MocapNET's 25 fps CMU export).
-    -> Motion
+    -> Motion. Raises ValueError for an ``fps_out`` that is not finite and in (0, 1000], before
+    reading the file; RetargetError for source positions that are not finite.
     """
+    fps_out = check_fps_out(fps_out)
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".npz":

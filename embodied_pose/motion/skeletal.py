@@ -64,16 +64,29 @@ class MotionFileError(ValueError):
         path: the file.
         line: 1-based line number of the offending line, or ``None``.
         frame: 0-based frame index of the offending frame, or ``None``.
+        frame_label: how the message names the frame when the file numbers its frames itself
+            (e.g. ``"AMC frame 1"`` for index 0), printed instead of ``frame <index>``; or ``None``.
     """
 
-    def __init__(self, path: str | Path, message: str, *, line: int | None = None, frame: int | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        message: str,
+        *,
+        line: int | None = None,
+        frame: int | None = None,
+        frame_label: str | None = None,
+    ) -> None:
         self.path = str(path)
         self.line = line
         self.frame = frame
+        self.frame_label = frame_label
         where = self.path
         if line is not None:
             where += f", line {line}"
-        if frame is not None:
+        if frame_label is not None:
+            where += f", {frame_label}"
+        elif frame is not None:
             where += f", frame {frame}"
         super().__init__(f"{where}: {message}")
 

@@ -75,7 +75,7 @@ class CameraPlacementError(ValueError):
     """No camera in the sampled ranges keeps the person in view."""
 
 
-def _frames_in_view(camera: Camera, points: np.ndarray, margin: float) -> np.ndarray:
+def frames_in_view(camera: Camera, points: np.ndarray, margin: float = 0.0) -> np.ndarray:
     """points (T, N, 3) -> (T,) bool: every point in front of the camera and inside the image."""
     px, depth = camera.project(points)
     inside = (
@@ -112,15 +112,15 @@ def sample_camera(
         if scene is not None and len(scene.primitives) and scene_sdf_without_floor(scene, eye) < s.clearance:
             continue
         camera = Camera.look_at(eye, target, fov, s.width, s.height_px)
-        frac = float(np.mean(_frames_in_view(camera, sub, s.margin_px)))
-        if frac == 1.0 and np.all(_frames_in_view(camera, joints, s.margin_px)):
+        frac = float(np.mean(frames_in_view(camera, sub, s.margin_px)))
+        if frac == 1.0 and np.all(frames_in_view(camera, joints, s.margin_px)):
             return camera, 1.0
         if frac > best[1]:
             best = (camera, frac)
     if best[0] is None:
         raise CameraPlacementError(f"no camera of {s.tries} tries is clear of the scene geometry")
     camera = best[0]
-    return camera, float(np.mean(_frames_in_view(camera, joints, s.margin_px)))
+    return camera, float(np.mean(frames_in_view(camera, joints, s.margin_px)))
 
 
 def occluded_by_scene(camera: Camera, points: np.ndarray, scene: Scene, max_steps: int = 64,

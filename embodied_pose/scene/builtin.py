@@ -19,12 +19,7 @@ from __future__ import annotations
 
 import math
 
-from .primitives import Box, Capsule, Cylinder, Primitive, Scene, SceneError
-
-
-def _rotate_xy(x: float, y: float, yaw: float) -> tuple[float, float]:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return c * x - s * y, s * x + c * y
+from .primitives import Box, Capsule, Cylinder, Primitive, Scene, SceneError, yaw_matrix
 
 
 def _placed_box(
@@ -35,7 +30,9 @@ def _placed_box(
     name: str,
 ) -> Box:
     """A box given in a piece of furniture's frame (origin on the floor, rotated by ``yaw``)."""
-    dx, dy = _rotate_xy(local[0], local[1], yaw)
+    R = yaw_matrix(yaw)
+    dx = float(R[0, 0] * local[0] + R[0, 1] * local[1])  # (dx, dy) = R[:2, :2] @ local[:2], term by term
+    dy = float(R[1, 0] * local[0] + R[1, 1] * local[1])
     return Box((origin[0] + dx, origin[1] + dy, local[2]), half, yaw=yaw, name=name)
 
 

@@ -30,7 +30,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .primitives import Scene
+from .primitives import Scene, yaw_matrix
 from .sdf import CompiledScene, _evaluate, compile_scene
 
 DEFAULT_N = 16
@@ -77,10 +77,10 @@ def heading_rotation(heading: float) -> np.ndarray:
         heading: facing direction, radians about world z (0 = facing +x).
 
     Returns:
-        (3, 3) matrix whose columns are the grid's x (front), y (left), z (up) axes in world.
+        (3, 3) matrix whose columns are the grid's x (front), y (left), z (up) axes in world: the
+        yaw rotation :func:`~embodied_pose.scene.primitives.yaw_matrix` by ``heading``.
     """
-    c, s = math.cos(heading), math.sin(heading)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return yaw_matrix(heading)
 
 
 def grid_points(center: np.ndarray, heading: float, n: int = DEFAULT_N, size: float = DEFAULT_SIZE) -> np.ndarray:

@@ -22,7 +22,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from embodied_pose.body.rotations import elementary_rotation, matrix_to_quaternion, quaternion_to_matrix
+from embodied_pose.body.rotations import (
+    elementary_rotation,
+    frame_with_z_axis,  # re-exported: the frame of a capsule's axis
+    matrix_to_quaternion,
+    quaternion_to_matrix,
+)
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -53,24 +58,6 @@ def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
 def yaw_matrix(yaw: float) -> np.ndarray:
     """Rotation by `yaw` radians about the world z axis (counter-clockwise seen from above). -> (3, 3)"""
     return elementary_rotation("z", np.asarray(float(yaw)))
-
-
-def frame_with_z_axis(axis: np.ndarray) -> np.ndarray:
-    """A right-handed orthonormal frame whose third column is ``axis``.
-
-    Args:
-        axis: (3,) non-zero direction.
-
-    Returns:
-        (3, 3) rotation matrix R with ``R[:, 2] = axis / |axis|``.
-    """
-    u = np.asarray(axis, dtype=np.float64)
-    u = u / np.linalg.norm(u)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(helper, u)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(u, e1)
-    return np.stack([e1, e2, u], axis=1)
 
 
 # --------------------------------------------------------------------------------------------

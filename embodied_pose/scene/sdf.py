@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from embodied_pose.geometry import floor_distance, point_segment_distance
+
 from .primitives import Box, Capsule, Cylinder, Primitive, Scene, SceneError, Sphere
 
 # --------------------------------------------------------------------------------------------
@@ -101,24 +103,12 @@ def capsule_sdf(capsule: Capsule, points: np.ndarray) -> np.ndarray:
     Returns:
         (...) signed distances (m).
     """
-    p = _as_points(points)
-    a, b = np.asarray(capsule.a), np.asarray(capsule.b)
-    ab = b - a
-    t = np.clip(((p - a) @ ab) / float(ab @ ab), 0.0, 1.0)
-    closest = a + t[..., None] * ab
-    return np.linalg.norm(p - closest, axis=-1) - capsule.radius
+    return point_segment_distance(_as_points(points), capsule.a, capsule.b) - capsule.radius
 
 
-def floor_sdf(points: np.ndarray) -> np.ndarray:
-    """Signed distance to the floor half-space z <= 0.
-
-    Args:
-        points: (..., 3) world points.
-
-    Returns:
-        (...) the z coordinates.
-    """
-    return _as_points(points)[..., 2].copy()
+#: Signed distance to the floor half-space z <= 0: points (..., 3) -> (...) their z coordinates
+#: (a new array). The same function as the metrics' ``floor_distance``.
+floor_sdf = floor_distance
 
 
 def primitive_sdf(primitive: Primitive, points: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ from embodied_pose.body.rotations import (
     axis_angle_to_matrix,
     axis_angle_to_quaternion,
     euler_to_matrix,
+    frame_with_z_axis,
     left_jacobian,
     matrix_to_axis_angle,
     matrix_to_euler_xyz,
@@ -62,3 +63,25 @@ def test_left_jacobian_by_finite_differences():
             d[k] = eps
             dR = (axis_angle_to_matrix(r + d) - axis_angle_to_matrix(r - d)) / (2 * eps)
             np.testing.assert_allclose(dR, skew(Jl[:, k]) @ R, atol=1e-8)
+
+
+def test_frame_with_z_axis_is_batched_and_the_one_the_scene_and_surface_use():
+    import pytest
+
+    from embodied_pose.body import surface
+    from embodied_pose.scene import primitives
+
+    rng = np.random.default_rng(7)
+    axes = rng.normal(size=(4, 5, 3)) * rng.uniform(0.01, 10.0, (4, 5, 1))
+    axes[0, :3] = [[0.0, 0.0, 2.0], [0.0, -1.0, 0.0], [1.0, 1.0, 1.0]]  # coordinate axes, ties
+    R = frame_with_z_axis(axes)
+    assert R.shape == (4, 5, 3, 3)
+    np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-14)
+    np.testing.assert_allclose(R[..., :, 2], axes / np.linalg.norm(axes, axis=-1, keepdims=True), atol=1e-15)
+    np.testing.assert_array_equal(frame_with_z_axis(axes[1, 2]), R[1, 2])
+    for bad in ([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0]):
+        with pytest.raises(ValueError, match="non-zero"):
+            frame_with_z_axis(bad)
+    assert primitives.frame_with_z_axis is frame_with_z_axis
+    assert surface.frame_with_z_axis is frame_with_z_axis and not hasattr(surface, "_perpendicular_basis")

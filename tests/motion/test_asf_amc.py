@@ -98,6 +98,21 @@ def test_euler_matrix_order() -> None:
     np.testing.assert_allclose(euler_matrix(a[:, ::-1], "ZYX")[0], Rx @ Ry @ Rz, atol=1e-12)
 
 
+def test_euler_matrix_is_euler_to_matrix_reversed() -> None:
+    from embodied_pose.body.rotations import euler_to_matrix
+
+    rng = np.random.default_rng(2)
+    a = rng.uniform(-3.0, 3.0, (20, 3))
+    np.testing.assert_allclose(euler_matrix(a, "XYZ"), euler_to_matrix(a[:, ::-1], "zyx"), atol=1e-15)
+    np.testing.assert_allclose(euler_matrix(a, "ZXY"), euler_to_matrix(a[:, ::-1], "yxz"), atol=1e-15)
+    Rz, Rx = euler_matrix(a[:, :1], "Z"), euler_matrix(a[:, 1:2], "X")
+    np.testing.assert_allclose(euler_matrix(a[:, :2], "ZX"), Rx @ Rz, atol=1e-15)
+    np.testing.assert_array_equal(euler_matrix(np.zeros((2, 0)), ""), np.broadcast_to(np.eye(3), (2, 3, 3)))
+    for angles, order in ((a, "XY"), (a[:, :2], "XYZ"), (a, "XYW")):
+        with pytest.raises(ValueError, match="does not fit angles"):
+            euler_matrix(angles, order)
+
+
 def test_tiny_skeleton_fk_follows_c_m_cinv(tmp_path: Path) -> None:
     skel = read_asf(write(tmp_path, "t.asf", ASF))
     assert [b.name for b in skel.bones] == ["a", "b", "c"]
@@ -165,7 +180,7 @@ def test_malformed_asf(tmp_path: Path, asf: str, pattern: str, line: int | None)
         (AMC.replace("a 90", "a 90 1"), "has 2 values, the ASF declares 1", 6),
         (AMC.replace("a 90", "z 90"), "unknown bone 'z'", 6),
         (AMC.replace("b 0 0 0\n2", "b 0 x 0\n2"), "non-numeric value 'x'", 7),
-        (AMC.replace("a 0\n", ""), "frame 2 lacks bone", 8),
+        (AMC.replace("a 0\n", ""), "AMC frame 2: the frame lacks bone", 8),
         (AMC.replace("\n2\n", "\n3\n"), "frame number 3 follows 1", 8),
         (AMC.replace("1\nroot", "root", 1), "values before the first frame", 4),
     ],
@@ -175,6 +190,52 @@ def test_malformed_amc(tmp_path: Path, amc: str, pattern: str, line: int) -> Non
     with pytest.raises(MotionFileError, match=pattern) as info:
         read_amc(write(tmp_path, "bad.amc", amc), skel)
     assert "bad.amc" in str(info.value) and info.value.line == line
+
+
+@pytest.mark.parametrize(
+    ("amc", "value", "line"),
+    [
+        (AMC.replace("a 90", "a nan"), "nan", 6),
+        (AMC.replace("root 1 2 3 0 0 90", "root 1 inf 3 0 0 90"), "inf", 9),
+        (AMC.replace("b 0 0 0\n2", "b 0 -Infinity 0\n2"), "-Infinity", 7),
+    ],
+)
+def test_amc_rejects_non_finite_values(tmp_path: Path, amc: str, value: str, line: int) -> None:
+    skel = read_asf(write(tmp_path, "t.asf", ASF))
+    number = 1 if line < 8 else 2
+    with pytest.raises(MotionFileError, match=f"non-finite value '{value}'") as info:
+        read_amc(write(tmp_path, "bad.amc", amc), skel)
+    msg = str(info.value)
+    assert msg.startswith(f"{tmp_path / 'bad.amc'}, line {line}, AMC frame {number}: "), msg
+    assert info.value.line == line and info.value.frame == number - 1
+
+
+@pytest.mark.parametrize(
+    ("amc", "number"),
+    [
+        (AMC.replace("a 0\n", "a 0 1\n"), 2),
+        (AMC.replace("a 0\n", "q 0\n"), 2),
+        (AMC.replace("a 0\n", "a 0\na 0\n"), 2),
+        (AMC.replace("a 0\n", "a x\n"), 2),
+        (AMC.replace("a 90\n", ""), 1),
+        (AMC.replace("\n2\n", "\n5\n"), 5),
+    ],
+)
+def test_amc_errors_name_the_files_frame_number(tmp_path: Path, amc: str, number: int) -> None:
+    # the file numbers its frames from 1: no message may name the 0-based index instead
+    skel = read_asf(write(tmp_path, "t.asf", ASF))
+    with pytest.raises(MotionFileError) as info:
+        read_amc(write(tmp_path, "bad.amc", amc), skel)
+    msg = str(info.value)
+    assert f", AMC frame {number}: " in msg, msg
+    assert "frame 0" not in msg and (number != 2 or "frame 1" not in msg), msg
+
+
+def test_asf_rejects_non_finite_values(tmp_path: Path) -> None:
+    for bad in ("length nan\n", "length inf\n"):
+        with pytest.raises(MotionFileError, match="non-finite value") as info:
+            read_asf(write(tmp_path, "bad.asf", ASF.replace("length 2\n", bad)))
+        assert "bad.asf" in str(info.value) and info.value.line == 20
 
 
 def test_guard_line_numbers() -> None:

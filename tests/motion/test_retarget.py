@@ -13,6 +13,7 @@ from embodied_pose.motion.landmarks import LANDMARK_JOINTS, LANDMARK_TABLES, fin
 from embodied_pose.motion.resample import resample_axis_angle, resample_linear, sample_times
 from embodied_pose.motion.retarget import (
     IKConfig,
+    RetargetError,
     clamp_to_limits,
     estimate_body,
     level_floor,
@@ -125,6 +126,23 @@ def test_joint_limits_respected() -> None:
     assert limit_violation(clamp_to_limits(wild)).max() < 1e-6
 
 
+def test_hinge_limit_groups_follow_the_humanoid() -> None:
+    from embodied_pose.humanoid.mjcf import HINGE_ORDER, joint_ranges_deg
+    from embodied_pose.humanoid.qpos import hinge_order_groups
+    from embodied_pose.motion.retarget import _hinge_limits
+
+    groups = hinge_order_groups([HINGE_ORDER[n] for n in JOINT_NAMES[1:]])
+    got = _hinge_limits().groups
+    assert [g[0] for g in got] == list(groups)
+    for (order, idx, lo, hi), want in zip(got, groups.values(), strict=True):
+        np.testing.assert_array_equal(idx, want)
+        assert all(HINGE_ORDER[JOINT_NAMES[j + 1]] == order for j in idx)
+        perm = ["xyz".index(c) for c in order]
+        box = np.deg2rad([joint_ranges_deg(JOINT_NAMES[j + 1]) for j in idx])[:, perm]
+        np.testing.assert_array_equal(lo[:, [0, 2]], box[:, [0, 2], 0])
+        np.testing.assert_array_equal(hi[:, [0, 2]], box[:, [0, 2], 1])
+
+
 def test_resample_linear_and_slerp() -> None:
     times = sample_times(121, 120.0, 30.0)
     np.testing.assert_allclose(times, np.arange(31) / 30.0)
@@ -134,6 +152,34 @@ def test_resample_linear_and_slerp() -> None:
     aa[1, 0] = [0.0, 0.0, 1.0]
     mid = resample_axis_angle(aa, 1.0, np.array([0.5]))
     np.testing.assert_allclose(mid[0, 0], [0.0, 0.0, 0.5], atol=1e-12)
+
+
+@pytest.mark.parametrize("fps_out", [np.inf, -np.inf, np.nan, 0.0, -30.0, 1e9, 1000.5])
+def test_fps_out_must_be_finite_and_at_most_1000(tmp_path: Path, fps_out: float) -> None:
+    body = Body(1.7)
+    sk = own_skeletal(body, smooth_motion(T=5))
+    pattern = r"fps_out must be a finite frame rate in \(0, 1000\]"
+    with pytest.raises(ValueError, match=pattern):
+        sample_times(121, 120.0, fps_out)
+    with pytest.raises(ValueError, match=pattern):
+        retarget(sk, body=body, fps_out=fps_out)
+    with pytest.raises(ValueError, match=pattern):  # checked before the file is read
+        retarget_file(tmp_path / "missing.bvh", fps_out=fps_out)
+    assert len(sample_times(121, 120.0, 1000.0)) == 1001
+    with pytest.raises(ValueError, match="fps_in must be a finite positive"):
+        sample_times(121, np.inf, 30.0)
+
+
+def test_non_finite_source_positions_are_rejected() -> None:
+    body = Body(1.7)
+    sk = own_skeletal(body, smooth_motion(T=12))
+    sk.positions[7, 4, 1] = np.nan
+    sk.positions[9, 0, 2] = np.inf
+    with pytest.raises(RetargetError, match=r"^synthetic: non-finite joint position in frame 7 .*'L_knee'"):
+        retarget(sk, body=body, level=False)
+    sk.meta["first_frame_number"] = 1
+    with pytest.raises(RetargetError, match=r"frame 7 \(0-based, numbered 8 in the file\).*2 of 12 frames"):
+        retarget(sk, body=body, level=False)
 
 
 def test_landmark_tables_resolve_both_sides() -> None:

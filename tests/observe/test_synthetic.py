@@ -81,11 +81,17 @@ def test_occluded_points_get_low_confidence():
 
 def test_sampled_camera_keeps_the_person_in_view():
     motion = _walk(T=120)
+    pelvis = motion.joints()[:, 0]
+    centre = 0.5 * (pelvis.min(axis=0) + pelvis.max(axis=0))  # the trajectory centre sample_camera aims at
+    assert centre[0] > 0.9  # the walk goes from x = -1 to 3: the centre is not the origin
+    target = np.array([centre[0], centre[1], 0.55 * motion.body.height])
     for seed in range(3):
         camera, frac = sample_camera(motion, np.random.default_rng(seed))
         assert frac == 1.0
-        d = np.linalg.norm(camera.center[:2] - np.array([0.0, 0.0]))
-        assert 0.5 < camera.center[2] < 2.5 + 1e-9 and d < 12
+        d = np.linalg.norm(camera.center[:2] - centre[:2])
+        assert 0.5 - 1e-9 <= camera.center[2] <= 2.5 + 1e-9
+        assert 2.0 - 1e-9 <= d <= 8.0 + 1e-9, d
+        np.testing.assert_allclose(camera.project(target)[0], [640.0, 360.0], atol=1e-6)
         assert 40.0 - 1e-6 <= np.degrees(camera.fov_x) <= 90.0 + 1e-6
         obs = synthesize(motion, camera, None, seed=seed)
         assert obs.counts["out_of_view"] == 0

@@ -84,3 +84,14 @@ def test_builtins_round_trip_through_json(tmp_path: Path, name: str) -> None:
     path = tmp_path / f"{name}.json"
     save_scene(builtin_scene(name), path)
     assert load_scene(path) == builtin_scene(name)
+
+
+def test_rotated_furniture_parts_follow_the_yaw_matrix():
+    from embodied_pose.scene import builtin, yaw_matrix
+
+    assert not hasattr(builtin, "_rotate_xy")  # the yaw rotation is written once, in primitives
+    yaw = 0.7
+    box = builtin._placed_box((1.0, -2.0), yaw, (0.3, 0.1, 0.4), (0.1, 0.1, 0.1), "part")
+    # a rotation about z keeps the height: the centre is the origin plus the rotated local offset
+    np.testing.assert_allclose(box.center, np.array([1.0, -2.0, 0.0]) + yaw_matrix(yaw) @ [0.3, 0.1, 0.4], atol=1e-15)
+    assert box.yaw == yaw

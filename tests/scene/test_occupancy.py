@@ -143,3 +143,11 @@ def test_occupancy_from_sdf_band() -> None:
 def test_invalid_parameters(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         occupancy_grid(Scene(()), np.zeros(3), 0.0, **kwargs)  # type: ignore[arg-type]
+
+
+def test_heading_rotation_is_the_yaw_matrix():
+    from embodied_pose.scene import heading_rotation, yaw_matrix
+
+    for h in (0.0, 0.3, -2.0, math.pi):
+        np.testing.assert_array_equal(heading_rotation(h), yaw_matrix(h))
+        np.testing.assert_array_equal(heading_rotation(h)[:, 0], [math.cos(h), math.sin(h), 0.0])

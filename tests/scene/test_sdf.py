@@ -358,3 +358,23 @@ def test_scene_bounds() -> None:
     lo, hi = scene.bounds()
     np.testing.assert_allclose(lo, [-1.1, -0.5, 0.0], atol=1e-12)
     np.testing.assert_allclose(hi, [1.1, 2.3, 1.3], atol=1e-12)
+
+
+def test_scene_and_metrics_share_one_segment_and_floor_distance():
+    import embodied_pose.geometry as geometry
+    import embodied_pose.metrics as metrics
+    import embodied_pose.scene.sdf as sdf
+
+    assert sdf.floor_sdf is metrics.floor_distance is geometry.floor_distance
+    assert metrics.point_segment_distance is geometry.point_segment_distance
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(50, 3))
+    cap = Capsule(a=(0.1, 0.2, 0.3), b=(1.0, -0.5, 0.8), radius=0.2)
+    want = metrics.capsule_distance(pts, np.array([cap.a]), np.array([cap.b]), np.array([cap.radius]))[:, 0]
+    np.testing.assert_array_equal(capsule_sdf(cap, pts), want)
+    z = sdf.floor_sdf(pts)
+    np.testing.assert_array_equal(z, pts[:, 2])
+    z[0] = 99.0  # a new array, not a view of the points
+    assert pts[0, 2] != 99.0
+    with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
+        metrics.floor_distance(np.zeros((4, 2)))
