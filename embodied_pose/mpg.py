@@ -159,18 +159,21 @@ class MultiStepProjectionGradient:
         return loss
 
     def increment(self, pose: np.ndarray, keypoints: np.ndarray, fps: float,
-                  root_orientation_cue: np.ndarray | None = None) -> MPGResult:
+                  root_orientation_cue: np.ndarray | None = None, prediction: np.ndarray | None = None) -> MPGResult:
         """pose (75) current state q_t; keypoints (12, 3) observed (x, y, confidence) of frame t+1;
-        root_orientation_cue (3,) optional axis-angle of the root from a learned model. -> MPGResult"""
+        root_orientation_cue (3,) optional axis-angle of the root from a learned model; prediction (75)
+        optional guess of q_{t+1} (e.g. constant velocity) that the descent starts from and the stay
+        prior is centred on (default q_t). phi is always relative to q_t. -> MPGResult"""
         cfg = self.config
-        q0 = check_pose(pose, "MPG pose").copy()
+        q_state = check_pose(pose, "MPG pose").copy()
+        q0 = q_state if prediction is None else check_pose(prediction, "MPG prediction").copy()
         kp_obs = np.asarray(keypoints, dtype=float)
         if kp_obs.shape != (12, 3):
             raise ValueError(f"MPG keypoints must be (12, 3), got {kp_obs.shape}")
         visible = np.all(np.isfinite(kp_obs), axis=-1) & (kp_obs[:, 2] >= cfg.min_confidence)
         n_vis = int(visible.sum())
         if n_vis < cfg.min_visible:
-            return MPGResult(np.zeros(POSE_DIM), q0, float("nan"), float("nan"), n_vis, 0, True)
+            return MPGResult(np.zeros(POSE_DIM), q_state, float("nan"), float("nan"), n_vis, 0, True)
         obs = kp_obs[visible, :2]
         w = kp_obs[visible, 2]
         normalised = _normalised_observations(self.camera, obs)
@@ -240,4 +243,4 @@ class MultiStepProjectionGradient:
             if converged:
                 break
         reproj = float(np.mean(np.linalg.norm(px - obs, axis=-1)))
-        return MPGResult(q - q0, q, loss_start, loss, n_vis, accepted, False, reproj)
+        return MPGResult(q - q_state, q, loss_start, loss, n_vis, accepted, False, reproj)

@@ -1,0 +1,248 @@
+"""The streaming, causal estimator: `Estimator.step(keypoints) -> FrameResult`, one video frame at a time.
+
+For frame t -> t+1 (see docs/DESIGN.md): the MPG turns the next frame's 2D keypoints into a pose
+increment phi_t from the simulated pose q_t; the occupancy grid o_t describes the furniture around the
+pelvis; the kinematic policy proposes the target q~_{t+1}; the controller drives the simulated
+humanoid towards it for one frame of physics (floor and scene contacts). Balance is lost when the mean
+distance of the 24 joints between simulation and target exceeds `balance_threshold`: the frame counts
+as failed and the simulation restarts at the target. With ``physics=False`` the same loop runs
+without simulation (the kinematic-only baseline): the state is the target itself.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from embodied_pose.body.kinematics import check_pose, forward_kinematics, keypoints_from_joints
+from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
+from embodied_pose.body.skeleton import Body
+from embodied_pose.camera import Camera
+from embodied_pose.control.controller import ControllerConfig, ModelBasedController
+from embodied_pose.control.simulation import Simulation
+from embodied_pose.initialisation import InitConfig, auto_initialise
+from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
+from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
+from embodied_pose.result import SequenceResult
+from embodied_pose.scene.occupancy import occupancy_grid
+from embodied_pose.scene.primitives import Scene
+from embodied_pose.scene.sdf import compile_scene, scene_sdf
+
+STAGES = ("mpg", "occupancy", "policy", "control", "frame")
+
+
+class EstimatorError(ValueError):
+    """Inputs the estimator cannot work with (e.g. the person behind the camera)."""
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Every setting of the estimator, one dataclass per stage."""
+
+    mpg: MPGConfig = field(default_factory=MPGConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    physics: bool = True
+    occupancy: bool = True
+    balance_threshold: float = 0.3
+    physics_hz: float = 450.0
+    # where the MPG descent starts (and its stay prior is centred): 0 = the simulated state q_t (the
+    # paper's choice), 1 = the previous target q~_t; phi is always relative to the simulated state
+    target_continuity: float = 1.0
+
+    def to_dict(self) -> dict:
+        """JSON-ready nested dict."""
+        return asdict(self)
+
+
+@dataclass
+class FrameResult:
+    """One estimated frame: pose (75) simulated; target_pose (75); joints (24, 3); keypoints3d (12, 3);
+    qpos (nq,) MuJoCo state (empty without physics); failed (balance lost, reset); coasted (too few
+    keypoints); residual_force (fraction of body weight); visible keypoints; reprojection_px after the
+    MPG; timings_ms per stage."""
+
+    pose: np.ndarray
+    target_pose: np.ndarray
+    joints: np.ndarray
+    keypoints3d: np.ndarray
+    qpos: np.ndarray
+    failed: bool
+    coasted: bool
+    residual_force: float
+    visible: int
+    reprojection_px: float
+    timings_ms: dict[str, float]
+
+
+def _support_height(scene: Scene) -> Callable[[np.ndarray], np.ndarray]:
+    """Height of the surface under a point: z - sdf(point), clipped to [0, z] (floor z = 0 included).
+    Exact above horizontal faces (a foot over a step or the floor)."""
+    compiled = compile_scene(scene)
+
+    def support(points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        return np.clip(p[..., 2] - scene_sdf(compiled, p), 0.0, np.maximum(p[..., 2], 0.0))
+
+    return support
+
+
+class Estimator:
+    """Causal estimator for one person seen by one camera in one scene.
+
+    `reset(init_pose)` starts a sequence at a known pose; `step(keypoints)` consumes the next frame's
+    12 keypoints (12, 3) = (x, y, confidence) and returns a FrameResult.
+    """
+
+    def __init__(self, camera: Camera, scene: Scene, body: Body, config: EstimatorConfig | None = None, *,
+                 fps: float = 30.0) -> None:
+        self.camera, self.scene, self.body = camera, scene, body
+        self.config = cfg = config or EstimatorConfig()
+        self.fps = float(fps)
+        self.support = _support_height(scene)
+        self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support)
+        self.policy = ModelBasedPolicy(cfg.policy)
+        self.compiled_scene = compile_scene(scene)
+        self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
+        self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
+        self._state: np.ndarray | None = None
+        self._previous_target: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ helpers
+    def check_in_front(self, pose: np.ndarray, what: str = "initial pose") -> None:
+        """Raise EstimatorError when the pose's keypoints are not in front of the camera."""
+        kp = keypoints_from_joints(forward_kinematics(self.body, pose).joints)
+        depth = self.camera.to_camera(kp)[:, 2]
+        if np.any(depth <= 0.05):
+            raise EstimatorError(
+                f"the camera sees the {what} from behind the image plane (keypoint depths "
+                f"{np.round(depth, 2).tolist()} m): check the camera's R and t (world -> camera) and its frame"
+            )
+
+    def _frame(self, pose: np.ndarray, target: np.ndarray, joints: np.ndarray, failed: bool, coasted: bool,
+               force: float, visible: int, reproj: float, timings: dict[str, float]) -> FrameResult:
+        qpos = self.sim.qpos if self.sim is not None else np.zeros(0)
+        return FrameResult(pose, target, joints, keypoints_from_joints(joints), qpos, failed, coasted, force,
+                           visible, reproj, timings)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, init_pose: np.ndarray) -> FrameResult:
+        """Start at `init_pose` (75,) with zero velocity. -> the FrameResult of that first frame"""
+        pose = check_pose(init_pose, "initial pose").copy()
+        if pose.shape != (75,):
+            raise EstimatorError(f"initial pose must be (75,), got {pose.shape}")
+        self.check_in_front(pose)
+        self.policy.reset()
+        if self.sim is not None:
+            self.sim.reset(pose)
+            self.controller.reset()
+            pose = self.sim.pose()
+            joints = self.sim.joints()
+        else:
+            joints = forward_kinematics(self.body, pose).joints
+        self._state = pose
+        self._previous_target = pose.copy()
+        return self._frame(pose, pose.copy(), joints, False, False, 0.0, 0, float("nan"), {})
+
+    def step(self, keypoints: np.ndarray) -> FrameResult:
+        """Consume frame t+1's keypoints (12, 3) (NaN or confidence < 0.1 = missing). -> FrameResult"""
+        if self._state is None:
+            raise EstimatorError("call reset(init_pose) before step()")
+        t0 = time.perf_counter()
+        q = self._state
+        a = self.config.target_continuity
+        prediction = None if a == 0.0 else (1.0 - a) * q + a * self._previous_target
+        mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction)
+        t1 = time.perf_counter()
+        occ = None
+        if self.config.occupancy:
+            heading = float(heading_angle(axis_angle_to_matrix(q[3:6])))
+            occ = occupancy_grid(self.compiled_scene, q[:3], heading)
+        t2 = time.perf_counter()
+        target = self.policy.step(q, mpg.phi, occ)
+        t3 = time.perf_counter()
+        failed = False
+        force = 0.0
+        if self.sim is not None:
+            info = self.controller.act(self.sim, target, self.body)
+            force = float(info.residual_force)
+            joints = self.sim.joints()
+            target_joints = forward_kinematics(self.body, target).joints
+            if np.mean(np.linalg.norm(joints - target_joints, axis=-1)) > self.config.balance_threshold:
+                failed = True
+                self.sim.reset(target, previous_pose=self._previous_target)
+                self.controller.reset()
+                self.policy.reset()
+                joints = self.sim.joints()
+            pose = self.sim.pose()
+        else:
+            pose = target
+            joints = forward_kinematics(self.body, pose).joints
+        t4 = time.perf_counter()
+        self._state = pose
+        self._previous_target = target
+        timings = {"mpg": (t1 - t0) * 1e3, "occupancy": (t2 - t1) * 1e3, "policy": (t3 - t2) * 1e3,
+                   "control": (t4 - t3) * 1e3, "frame": (t4 - t0) * 1e3}
+        return self._frame(pose, target, joints, failed, mpg.coasted, force, mpg.visible, mpg.reprojection_px,
+                           timings)
+
+
+def estimate_sequence(
+    keypoints: np.ndarray, camera: Camera, scene: Scene, body: Body, *, fps: float,
+    config: EstimatorConfig | None = None, init: str | np.ndarray = "auto",
+    progress: Callable[[int], None] | None = None,
+) -> SequenceResult:
+    """Estimate a whole sequence causally.
+
+    keypoints (T, 12, 3) in ep12 order; init "auto" (fit the first usable frame) or a pose (75,) for
+    frame 0. Frames before the initialisation frame repeat the initial pose and count as coasted.
+    progress: called with the number of frames done after each frame (e.g. a progress bar's update).
+    -> SequenceResult
+    """
+    cfg = config or EstimatorConfig()
+    kp = np.asarray(keypoints, dtype=float)
+    if kp.ndim != 3 or kp.shape[1:] != (12, 3):
+        raise EstimatorError(f"keypoints must be (T, 12, 3), got shape {kp.shape}")
+    T = len(kp)
+    if T == 0:
+        raise EstimatorError("the keypoint sequence has no frames")
+    est = Estimator(camera, scene, body, cfg, fps=fps)
+    if isinstance(init, str):
+        if init != "auto":
+            raise EstimatorError(f"init must be 'auto' or a pose array, got {init!r}")
+        fit = auto_initialise(kp, camera, body, scene, fps=fps, config=cfg.init, mpg_config=cfg.mpg,
+                              support_height=est.support)
+        init_pose, start = fit.pose, fit.frame
+    else:
+        init_pose, start = np.asarray(init, dtype=float), 0
+    frames: list[FrameResult] = []
+    first = est.reset(init_pose)
+    compute_start = time.perf_counter()
+    for _ in range(start + 1):
+        frames.append(first)
+    if progress:
+        progress(start + 1)
+    for t in range(start + 1, T):
+        frames.append(est.step(kp[t]))
+        if progress:
+            progress(1)
+    seconds = time.perf_counter() - compute_start
+    stepped = frames[start + 1:]
+    timings = {s: float(np.mean([f.timings_ms[s] for f in stepped])) if stepped else 0.0 for s in STAGES}
+    coasted = np.array([f.coasted for f in frames])
+    coasted[:start] = True
+    return SequenceResult(
+        joints=np.stack([f.joints for f in frames]), keypoints3d=np.stack([f.keypoints3d for f in frames]),
+        pose=np.stack([f.pose for f in frames]), target_pose=np.stack([f.target_pose for f in frames]),
+        qpos=np.stack([f.qpos for f in frames]), failed=np.array([f.failed for f in frames]), coasted=coasted,
+        residual_force=np.array([f.residual_force for f in frames]),
+        visible=np.array([f.visible for f in frames]),
+        reprojection_px=np.array([f.reprojection_px for f in frames]),
+        fps=len(stepped) / seconds if seconds > 0 else float("inf"), fps_input=float(fps), body=body,
+        init_frame=start, timings_ms=timings, config=json.loads(json.dumps(cfg.to_dict(), default=float)),
+    )

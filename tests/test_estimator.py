@@ -1,0 +1,92 @@
+"""The causal estimator end to end on the shipped CMU walk, synthetic observations, real MuJoCo."""
+
+import numpy as np
+import pytest
+
+from embodied_pose.body import joint_positions
+from embodied_pose.camera import Camera
+from embodied_pose.demo import demo_clip_path
+from embodied_pose.estimator import Estimator, EstimatorConfig, EstimatorError, estimate_sequence
+from embodied_pose.metrics import evaluate
+from embodied_pose.motion.placement import place_in_scene
+from embodied_pose.motion.retarget import retarget_file
+from embodied_pose.observe.synthetic import sample_camera, synthesize
+from embodied_pose.result import load_result
+from embodied_pose.scene import builtin_scene
+
+
+@pytest.fixture(scope="module")
+def case():
+    scene = builtin_scene("office")
+    motion = place_in_scene(retarget_file(demo_clip_path()), scene)
+    camera, _ = sample_camera(motion, np.random.default_rng(2), scene)
+    kp = synthesize(motion, camera, scene, seed=2).keypoints.ep12()
+    return scene, motion, camera, kp
+
+
+def test_estimate_sequence_tracks_the_walk_and_physics_is_smoother_than_the_baseline(case):
+    scene, motion, camera, kp = case
+    metrics = {}
+    for physics in (True, False):
+        res = estimate_sequence(kp, camera, scene, motion.body, fps=motion.fps,
+                                config=EstimatorConfig(physics=physics))
+        assert len(res) == len(motion) and res.joints.shape == (len(motion), 24, 3)
+        assert set(res.timings_ms) == {"mpg", "occupancy", "policy", "control", "frame"}
+        metrics[physics] = m = evaluate(res.joints, motion.joints(), fps=motion.fps, body=motion.body,
+                                        pred_pose=res.pose, scene_sdf=scene, failed=res.failed)
+        assert m["A-MPJPE"] < 400 and m["MPJPE"] < 250
+        assert m["ground_pen_freq"] == 0.0 and m["scene_pen_freq"] == 0.0
+        if physics:
+            assert res.qpos.shape[1] > 0 and np.all(res.residual_force >= 0)
+            assert np.all(res.residual_force <= EstimatorConfig().controller.max_force + 1e-9)
+    assert metrics[True]["accel"] < metrics[False]["accel"]  # the simulated body moves more smoothly
+
+
+def test_given_initial_pose_and_streaming_api(case):
+    scene, motion, camera, kp = case
+    est = Estimator(camera, scene, motion.body, EstimatorConfig(physics=True), fps=motion.fps)
+    first = est.reset(motion.pose[0])
+    np.testing.assert_allclose(first.joints, joint_positions(motion.body, motion.pose[0]), atol=1e-6)
+    errors = []
+    for t in range(1, 30):
+        frame = est.step(kp[t])
+        assert frame.pose.shape == (75,) and frame.keypoints3d.shape == (12, 3)
+        errors.append(np.linalg.norm(frame.joints - joint_positions(motion.body, motion.pose[t]), axis=1).mean())
+    assert np.mean(errors) < 0.25
+
+
+def test_missing_frames_coast_and_are_reported(case):
+    scene, motion, camera, kp = case
+    kp = kp.copy()
+    kp[20:26] = np.nan  # the detector lost the person for 6 frames
+    res = estimate_sequence(kp, camera, scene, motion.body, fps=motion.fps, init=motion.pose[0])
+    assert res.coasted[20:26].all() and not res.coasted[30:].any()
+    assert np.all(np.isfinite(res.joints))
+
+
+def test_camera_behind_the_person_is_a_clear_error(case):
+    scene, motion, camera, kp = case
+    pelvis = motion.pose[0, :3]
+    away = Camera.look_at(pelvis + [0.0, 3.0, 0.5], pelvis + [0.0, 6.0, 0.5], 60.0, 1280, 720)
+    with pytest.raises(EstimatorError, match="behind the image plane"):
+        estimate_sequence(kp, away, scene, motion.body, fps=motion.fps, init=motion.pose[0])
+
+
+def test_step_before_reset_and_bad_init(case):
+    scene, motion, camera, _ = case
+    est = Estimator(camera, scene, motion.body, EstimatorConfig(physics=False), fps=motion.fps)
+    with pytest.raises(EstimatorError, match="reset"):
+        est.step(np.zeros((12, 3)))
+    with pytest.raises(EstimatorError, match="init must be 'auto'"):
+        estimate_sequence(np.zeros((3, 12, 3)), camera, scene, motion.body, fps=30.0, init="first")
+
+
+def test_result_file_round_trip(case, tmp_path):
+    scene, motion, camera, kp = case
+    res = estimate_sequence(kp[:20], camera, scene, motion.body, fps=motion.fps, init=motion.pose[0])
+    res.save(tmp_path / "r.npz")
+    back = load_result(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.joints, res.joints)
+    np.testing.assert_array_equal(back.failed, res.failed)
+    assert back.fps_input == motion.fps and back.body.height == motion.body.height
+    assert back.config["physics"] is True
