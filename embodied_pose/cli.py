@@ -198,14 +198,16 @@ def _load_init_pose(path: str) -> np.ndarray:
 @click.option("--scene", default="empty", show_default=True, help="Scene JSON/MJCF file or built-in name.")
 @click.option("--height", type=float, default=1.75, show_default=True, help="Body height in metres.")
 @click.option("--mass", type=float, help="Body mass in kg (default: from height at BMI 22.5).")
+@click.option("--body", "body_path", type=click.Path(exists=True, dir_okay=False),
+              help="Take the body (height, mass, segment scales) from a motion or result npz instead.")
 @click.option("--init", "init", default="auto", show_default=True,
               help="'auto' (fit the first frames) or an npz with the first pose ('pose').")
 @click.option("--physics/--no-physics", default=True, show_default=True,
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
-def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None, init: str,
-             physics: bool, out: str, json_out: str | None) -> None:
+def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None,
+             body_path: str | None, init: str, physics: bool, out: str, json_out: str | None) -> None:
     """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
     from tqdm import tqdm
 
@@ -224,7 +226,14 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     kp = seq.ep12()
     bad = ~np.isfinite(kp[..., :2]).all(axis=-1) | (kp[..., 2] < 0.1)
     init_pose = init if init == "auto" else _load_init_pose(init)
-    body = Body(height, mass)
+    if body_path is not None:
+        from embodied_pose.motion.motion import body_from_npz, require_npz
+
+        require_npz(body_path, "motion or result npz")
+        with np.load(body_path, allow_pickle=False) as data:
+            body = body_from_npz({k: data[k] for k in data.files}, body_path)
+    else:
+        body = Body(height, mass)
     with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
         result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
                                    config=EstimatorConfig(physics=physics), init=init_pose, progress=bar.update)

@@ -1,10 +1,10 @@
 """`embodied-pose demo`: the embedded default, end to end on files shipped inside the package.
 
-Until the estimator lands this is the foundations' round trip: the shipped CMU walk is retargeted
-onto our skeleton, placed in a built-in room, observed by a sampled camera with realistic detector
-corruption (`synth`), written and read back, and evaluated (`eval`): the ground truth's own physical
-plausibility (ground and scene penetration, foot skating, acceleration) and the quality of the 2D
-observations (pixel error, missing and occluded points).
+The shipped CMU walk is retargeted onto our skeleton, placed in a built-in room, observed by a
+sampled camera with realistic detector corruption (`synth`), estimated causally with automatic
+initialisation (`estimate --init auto`, physics on), and evaluated against the truth (`eval`), side by
+side with the kinematic-only baseline (the same MPG loop without physics) and with the ground truth's
+own plausibility figures.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from embodied_pose.json_output import write_json
 
 DEMO_CLIP = "cmu_02_01_walk.bvh"
 #: metrics shown by the demo (metrics.json holds all of them)
-DEMO_COLUMNS = ("MPJPE", "PA-MPJPE", "A-MPJPE", "accel", "ground_pen_freq", "ground_pen_mm", "scene_pen_freq",
-                "scene_pen_mm", "foot_skate_mm", "frames")
+DEMO_COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "ground_pen_freq", "ground_pen_mm",
+                "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
 
 
 def demo_clip_path() -> Path:
@@ -47,11 +47,12 @@ def observation_quality(keypoints: np.ndarray, clean: np.ndarray, occluded: np.n
 
 def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
              echo: Callable[[str], None] = print) -> dict:
-    """Run the demo and write motion.npz, keypoints.json, camera.json, metrics.json to out_dir.
+    """Run the demo and write motion.npz, keypoints.json, camera.json, result.npz, metrics.json to out_dir.
 
     -> the metrics dict written to metrics.json
     """
     from embodied_pose.camera import save_camera
+    from embodied_pose.estimator import EstimatorConfig, estimate_sequence
     from embodied_pose.metrics import evaluate, format_table
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.motion.placement import place_in_scene
@@ -62,18 +63,18 @@ def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
 
     start = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    echo(f"[1/5] retargeting the shipped CMU clip {DEMO_CLIP}")
+    echo(f"[1/6] retargeting the shipped CMU clip {DEMO_CLIP}")
     motion = retarget_file(demo_clip_path())
     echo(f"      {len(motion)} frames at {motion.fps:g} fps, subject height {motion.body.height:.2f} m, "
          f"landmark error {100 * motion.meta.get('landmark_error_mean', float('nan')):.1f} cm")
 
-    echo(f"[2/5] placing it in the built-in scene '{scene_name}'")
+    echo(f"[2/6] placing it in the built-in scene '{scene_name}'")
     scene = load_scene(scene_name)
     motion = place_in_scene(motion, scene)
     motion.save(out_dir / "motion.npz")
     echo(f"      clearance from furniture {motion.meta['placement']['clearance']:.2f} m")
 
-    echo(f"[3/5] sampling a camera and synthesising corrupted 2D keypoints (seed {seed})")
+    echo(f"[3/6] sampling a camera and synthesising corrupted 2D keypoints (seed {seed})")
     rng = np.random.default_rng(seed)
     camera, in_view = sample_camera(motion, rng, scene)
     obs = synthesize(motion, camera, scene, seed=seed)
@@ -82,26 +83,44 @@ def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
     echo(f"      camera at {np.round(camera.center, 2).tolist()} m, fov {np.degrees(camera.fov_x):.0f} deg, "
          f"body fully in view in {in_view:.0%} of frames")
 
-    echo("[4/5] reading the files back")
+    echo("[4/6] reading the files back")
     back = load_keypoints(out_dir / "keypoints.json")
     exact = bool(np.array_equal(back.keypoints, obs.keypoints.keypoints, equal_nan=True))
     truth = load_motion(out_dir / "motion.npz")
     exact &= bool(np.array_equal(truth.pose, motion.pose))
     echo(f"      keypoints and motion load back exactly: {exact}")
 
-    echo("[5/5] evaluating")
+    echo("[5/6] estimating the 3D motion from the 2D keypoints (init auto, physics on, then off)")
+    kp = back.ep12()
+    result_phys = estimate_sequence(kp, camera, scene, truth.body, fps=back.fps, init="auto")
+    result_phys.save(out_dir / "result.npz")
+    result_kin = estimate_sequence(kp, camera, scene, truth.body, fps=back.fps, init="auto",
+                                   config=EstimatorConfig(physics=False))
+    echo(f"      {len(result_phys)} frames at {result_phys.fps:.0f} frames/s with physics "
+         f"({result_kin.fps:.0f} without), balance lost in {int(result_phys.failed.sum())} frames")
+
+    echo("[6/6] evaluating against the ground truth")
     gt_joints = truth.joints()
-    metrics_gt = evaluate(gt_joints, gt_joints, fps=truth.fps, body=truth.body, pred_pose=truth.pose,
-                          scene_sdf=scene)
+    rows = {}
+    for name, res, physics in (("embodied (physics)", result_phys, True),
+                               ("kinematic baseline", result_kin, False)):
+        rows[name] = evaluate(res.joints, gt_joints, fps=truth.fps, body=truth.body, pred_pose=res.pose,
+                              scene_sdf=scene, failed=res.failed,
+                              residual_force=res.residual_force if physics else None)
+        rows[name]["FPS"] = res.fps
+    rows["ground truth (mocap)"] = evaluate(gt_joints, gt_joints, fps=truth.fps, body=truth.body,
+                                            pred_pose=truth.pose, scene_sdf=scene)
     quality = observation_quality(obs.keypoints.keypoints, obs.clean, obs.occluded)
-    echo(format_table({"ground truth (mocap)": metrics_gt}, DEMO_COLUMNS, transpose=True))
+    echo(format_table(rows, DEMO_COLUMNS, transpose=True))
     echo("2D observations: " + ", ".join(f"{k} {v:.3g}" for k, v in quality.items()))
     result = {
         "clip": DEMO_CLIP, "scene": scene_name, "seed": seed, "frames": len(truth), "fps": truth.fps,
-        "round_trip_exact": exact, "camera_in_view": in_view, "ground_truth": metrics_gt,
+        "round_trip_exact": exact, "camera_in_view": in_view, "metrics": rows,
+        "init_frame": result_phys.init_frame, "timings_ms": result_phys.timings_ms,
         "observations": quality, "corruption_counts": obs.counts,
         "seconds": time.perf_counter() - start,
     }
     write_json(out_dir / "metrics.json", result)
-    echo(f"wrote {out_dir}/motion.npz, keypoints.json, camera.json, metrics.json in {result['seconds']:.1f} s")
+    echo(f"wrote {out_dir}/motion.npz, keypoints.json, camera.json, result.npz, metrics.json "
+         f"in {result['seconds']:.1f} s")
     return result

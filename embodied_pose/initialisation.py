@@ -34,6 +34,7 @@ class InitConfig:
 
     n_headings: int = 12
     refine_steps: int = 40
+    stay_weight: float = 1e-5  # MPG stay prior around the neutral standing pose during the fit
     min_visible: int = 8
     max_search_frames: int = 30
     clearance: float = -0.02  # m: candidates deeper than this in furniture are rejected
@@ -85,7 +86,7 @@ def auto_initialise(
     # loose temporal prior and a generous translation cap: the start may be anywhere in the room
     base = mpg_config or MPGConfig()
     mpg = MultiStepProjectionGradient(
-        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=1e-5, stay_weight_root=1e-6,
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stay_weight_root=1e-6,
                               max_root_speed=1e4, translation_prior=1e-8, tolerance=1e-5),
         support_height=support_height,
     )

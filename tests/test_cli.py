@@ -87,11 +87,37 @@ def test_bad_input_gives_one_clear_line(walk_npz, tmp_path, args, message):
 def test_demo_writes_its_files_and_round_trips(tmp_path):
     lines: list[str] = []
     result = run_demo(tmp_path, scene_name="office", seed=0, echo=lines.append)
-    for name in ("motion.npz", "keypoints.json", "camera.json", "metrics.json"):
+    for name in ("motion.npz", "keypoints.json", "camera.json", "result.npz", "metrics.json"):
         assert (tmp_path / name).is_file()
     assert result["round_trip_exact"] is True
-    saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert saved["ground_truth"]["MPJPE"] == 0.0
-    assert saved["ground_truth"]["scene_pen_freq"] == 0.0  # placed clear of the furniture
+    saved = json.loads((tmp_path / "metrics.json").read_text())  # strict JSON: NaN written as null
+    rows = saved["metrics"]
+    assert rows["ground truth (mocap)"]["MPJPE"] == 0.0
+    assert rows["ground truth (mocap)"]["scene_pen_freq"] == 0.0  # placed clear of the furniture
+    embodied, baseline = rows["embodied (physics)"], rows["kinematic baseline"]
+    assert embodied["A-MPJPE"] < 400 and embodied["ground_pen_freq"] == 0.0
+    assert embodied["accel"] < baseline["accel"]
+    assert 0.0 <= embodied["residual_force"] <= 0.5 + 1e-9
     assert 1.0 < saved["observations"]["kp2d_err_px"] < 10.0
-    assert any("MPJPE [mm]" in line for line in lines)
+    assert any("A-MPJPE [mm]" in line for line in lines)
+
+
+def test_estimate_command_writes_a_result(walk_npz, tmp_path):
+    runner = CliRunner()
+    kp_path = tmp_path / "kp.json"
+    assert runner.invoke(main, ["synth", "--motion", str(walk_npz), "--scene", "office", "--place", "--random-camera",
+                                "--out", str(kp_path)]).exit_code == 0
+    out = tmp_path / "res.npz"
+    result = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera",
+                                  str(tmp_path / "kp.camera.json"), "--scene", "office", "--body",
+                                  str(tmp_path / "kp.motion.npz"), "--out", str(out),
+                                  "--json", str(tmp_path / "s.json")])
+    assert result.exit_code == 0, result.output
+    assert "frames/s" in result.output
+    ev = runner.invoke(main, ["eval", "--pred", str(out), "--gt", str(tmp_path / "kp.motion.npz"), "--scene", "office",
+                              "--json", str(tmp_path / "m.json")])
+    assert ev.exit_code == 0, ev.output
+    metrics = json.loads((tmp_path / "m.json").read_text())
+    assert metrics["A-MPJPE"] < 400 and metrics["FPS"] > 0
+    bad = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera", str(kp_path), "--out", str(out)])
+    assert bad.exit_code != 0 and "Traceback" not in bad.output
