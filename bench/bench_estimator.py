@@ -1,0 +1,131 @@
+"""Benchmark the causal estimator: speed on a 30 s clip and accuracy on the CMU walking clips.
+
+Speed (`--speed`): the shipped CMU walk played forwards and backwards until it lasts 30 s (900 frames
+at 30 fps, continuous), in the office, observed by a sampled camera with the default corruption;
+frames per second (detector excluded) and milliseconds per stage, physics on and off.
+
+Accuracy (`--accuracy`): every walking clip of ../shared/data/mocap/cmu, placed in a built-in scene,
+3 seeds of camera and noise, init auto, the true body shape given; the embodied estimator (physics)
+side by side with the kinematic-only baseline (the same MPG loop without physics). Also how often the
+automatic initialisation lands within 0.3 m (mean joint distance) of the truth.
+
+Usage::
+
+    OPENBLAS_NUM_THREADS=1 python bench/bench_estimator.py --speed --accuracy [--seeds 3] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from embodied_pose.body import joint_positions
+from embodied_pose.demo import demo_clip_path
+from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+from embodied_pose.json_output import write_json
+from embodied_pose.metrics import evaluate, format_table
+from embodied_pose.motion.motion import Motion
+from embodied_pose.motion.placement import place_in_scene
+from embodied_pose.motion.retarget import retarget_file
+from embodied_pose.observe.synthetic import sample_camera, synthesize
+from embodied_pose.scene import builtin_scene
+
+SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
+WALKS = ("02_01", "05_01", "02_02", "03_01", "03_02", "06_01") + tuple(f"07_{i:02d}" for i in range(1, 13))
+COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "ground_pen_freq",
+           "ground_pen_mm", "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
+
+
+def thirty_second_walk() -> Motion:
+    """The shipped walk played forwards, backwards, forwards ... until 900 frames (continuous)."""
+    walk = retarget_file(demo_clip_path())
+    chunks, forward = [], True
+    while sum(len(c) for c in chunks) < 900:
+        chunks.append(walk.pose if forward else walk.pose[::-1])
+        forward = not forward
+    return Motion(np.concatenate(chunks)[:900], walk.fps, walk.body, "walk_30s")
+
+
+def run(motion: Motion, scene_name: str, seed: int, physics: bool) -> tuple[dict, object]:
+    """One synthetic observation + estimate + evaluation. -> (metrics, result)"""
+    scene = builtin_scene(scene_name)
+    camera, _ = sample_camera(motion, np.random.default_rng(seed), scene)
+    kp = synthesize(motion, camera, scene, seed=seed).keypoints.ep12()
+    res = estimate_sequence(kp, camera, scene, motion.body, fps=motion.fps, config=EstimatorConfig(physics=physics))
+    m = evaluate(res.joints, motion.joints(), fps=motion.fps, body=motion.body, pred_pose=res.pose, scene_sdf=scene,
+                 failed=res.failed, residual_force=res.residual_force if physics else None)
+    m["FPS"] = res.fps
+    truth0 = joint_positions(motion.body, motion.pose[res.init_frame])
+    m["init_error_m"] = float(np.linalg.norm(res.joints[res.init_frame] - truth0, axis=-1).mean())
+    return m, res
+
+
+def speed() -> dict:
+    """Frames per second and ms per stage on the 30 s clip, physics on and off."""
+    walk = place_in_scene(thirty_second_walk(), builtin_scene("office"))
+    out = {}
+    for physics in (True, False):
+        start = time.perf_counter()
+        m, res = run(walk, "office", 0, physics)
+        name = "physics" if physics else "kinematic"
+        out[name] = {"fps": res.fps, "frames": len(res), "wall_s": time.perf_counter() - start,
+                     "ms_per_stage": res.timings_ms, "A-MPJPE": m["A-MPJPE"], "MPJPE": m["MPJPE"]}
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in res.timings_ms.items())
+        print(f"{name:>10}: {res.fps:6.1f} frames/s over {len(res)} frames; ms per frame: {stages}")
+    return out
+
+
+def accuracy(seeds: int, scenes: tuple[str, ...]) -> dict:
+    """Mean metrics over the walking clips x seeds, physics vs kinematic baseline."""
+    if not SHARED.is_dir():
+        raise SystemExit(f"accuracy needs the shared mocap clips in {SHARED}")
+    clips = [c for c in WALKS if (SHARED / f"{c}.bvh").is_file()]
+    rows: dict[str, list[dict]] = {"embodied (physics)": [], "kinematic baseline": []}
+    per_clip = []
+    jobs = [(c, s) for c in clips for s in range(seeds)]
+    motions = {}
+    with tqdm(total=len(jobs), unit="run", desc="accuracy") as bar:
+        for clip, seed in jobs:
+            scene_name = scenes[seed % len(scenes)]
+            key = (clip, scene_name)
+            if key not in motions:
+                motions[key] = place_in_scene(retarget_file(SHARED / f"{clip}.bvh"), builtin_scene(scene_name))
+            for physics, name in ((True, "embodied (physics)"), (False, "kinematic baseline")):
+                m, _ = run(motions[key], scene_name, seed, physics)
+                rows[name].append(m)
+                per_clip.append({"clip": clip, "seed": seed, "scene": scene_name, "method": name,
+                                 **{k: m[k] for k in (*COLUMNS, "init_error_m")}})
+            bar.update(1)
+    means = {name: {k: float(np.nanmean([r[k] for r in rs])) for k in rs[0]} for name, rs in rows.items()}
+    init_ok = float(np.mean([r["init_error_m"] < 0.3 for r in rows["kinematic baseline"]]))
+    print(format_table(means, COLUMNS, transpose=True))
+    print(f"auto-init within 0.3 m of the truth: {init_ok:.0%} of {len(jobs)} runs "
+          f"({len(clips)} clips x {seeds} seeds)")
+    return {"means": means, "init_within_0.3m": init_ok, "runs": per_clip, "clips": clips, "seeds": seeds}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--speed", action="store_true")
+    parser.add_argument("--accuracy", action="store_true")
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--scenes", default="office,living_room,library", help="comma-separated built-in scenes")
+    parser.add_argument("--json", type=Path)
+    args = parser.parse_args()
+    if not (args.speed or args.accuracy):
+        args.speed = args.accuracy = True
+    figures = {}
+    if args.speed:
+        figures["speed"] = speed()
+    if args.accuracy:
+        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")))
+    if args.json:
+        write_json(args.json, figures)
+
+
+if __name__ == "__main__":
+    main()
