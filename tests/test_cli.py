@@ -11,6 +11,7 @@ from embodied_pose.cli import main
 from embodied_pose.demo import demo_clip_path, run_demo
 from embodied_pose.motion.motion import load_motion
 from embodied_pose.observe.keypoint_file import load_keypoints
+from embodied_pose.result import load_result
 from embodied_pose.scene import BUILTIN_SCENES
 
 
@@ -47,6 +48,13 @@ def test_synth_in_every_builtin_scene_round_trips_exactly(walk_npz, tmp_path, sc
     kp = seq.keypoints
     vis = kp[..., 2] > 0.3
     assert np.median(np.linalg.norm(kp[..., :2] - clean, axis=-1)[vis]) < 5.0
+    # the estimator runs on what synth wrote, in every scene
+    out = tmp_path / "res.npz"
+    est = CliRunner().invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera",
+                                    str(tmp_path / "kp.camera.json"), "--scene", scene, "--body",
+                                    str(tmp_path / "kp.motion.npz"), "--out", str(out)])
+    assert est.exit_code == 0, est.output
+    assert load_result(out).joints.shape == (len(placed), 24, 3)
     # the same seed gives the same file
     again = tmp_path / "again.json"
     CliRunner().invoke(main, ["synth", "--motion", str(walk_npz), "--scene", scene, "--place", "--random-camera",
