@@ -1,8 +1,11 @@
 """Automatic initialisation: the first pose from the 2D keypoints, the camera and the body.
 
 Search over the heading (the body's yaw about z): for each of `n_headings` headings a neutral standing
-pose (arms hanging) is placed by the MPG's root least squares with the lowest ankle on its support,
-then refined by many MPG descent steps on the first usable frame (at least `min_visible` keypoints).
+pose (arms hanging) is placed and turned by MPG descent steps with its joints held (the depth then comes
+from the apparent size of an upright body, and from the lowest ankle standing on its support), then
+its joints are refined with the root held near that place, on the first usable frame (at least
+`min_visible` keypoints). Holding the root keeps detector noise from buying a wrong depth with limbs
+folded towards or away from the camera.
 The candidate with the lowest reprojection loss whose body stays out of the furniture wins.
 Because the 2D keypoints carry left/right labels, front and back views are told apart.
 """
@@ -34,7 +37,9 @@ class InitConfig:
 
     n_headings: int = 12
     refine_steps: int = 40
-    stay_weight: float = 1e-5  # MPG stay prior around the neutral standing pose during the fit
+    stay_weight: float = 1e-2  # MPG stay prior of the joints around the placed neutral pose (stage 2)
+    place_stay_weight: float = 1.0  # joints all but frozen while the neutral body is placed (stage 1)
+    refine_shift: float = 0.15  # m: how far stage 2 may move the root from where stage 1 placed it
     min_visible: int = 8
     max_search_frames: int = 30
     clearance: float = -0.02  # m: candidates deeper than this in furniture are rejected
@@ -83,20 +88,26 @@ def auto_initialise(
     cfg = config or InitConfig()
     kp = np.asarray(keypoints, dtype=float)
     frame = first_usable_frame(kp[: cfg.max_search_frames], cfg.min_visible)
-    # loose temporal prior and a generous translation cap: the start may be anywhere in the room
+    # stage 1: the neutral standing body (joints held) is placed and turned: depth from its apparent size;
+    # stage 2: the joints are refined with the root translation held within `refine_shift` of stage 1, so
+    # that folding limbs in depth cannot buy a wrong depth from detector noise
     base = mpg_config or MPGConfig()
-    mpg = MultiStepProjectionGradient(
-        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stay_weight_root=1e-6,
+    place = MultiStepProjectionGradient(
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.place_stay_weight,
+                              unobserved_stay_weight=cfg.place_stay_weight, stay_weight_root=1e-6,
                               max_root_speed=1e4, translation_prior=1e-8, tolerance=1e-5),
+        support_height=support_height,
+    )
+    refine = MultiStepProjectionGradient(
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stay_weight_root=1e-6,
+                              max_root_speed=cfg.refine_shift * fps, translation_prior=1e-8, tolerance=1e-5),
         support_height=support_height,
     )
     headings = np.linspace(-np.pi, np.pi, cfg.n_headings, endpoint=False)
     candidates = []
     for heading in headings:
-        start = neutral_pose(body, heading)
-        # place the body roughly first (translation only), then refine everything
-        placed = mpg.increment(start, kp[frame], fps)
-        candidates.append(placed)
+        placed = place.increment(neutral_pose(body, heading), kp[frame], fps)
+        candidates.append(refine.increment(placed.pose, kp[frame], fps))
     losses = np.array([c.loss_end for c in candidates])
     order = np.argsort(losses)
     best = None
