@@ -37,7 +37,7 @@ class InitConfig:
 
     n_headings: int = 12
     refine_steps: int = 40
-    stay_weight: float = 1e-2  # MPG stay prior of the joints around the placed neutral pose (stage 2)
+    stay_weight: float = 3e-3  # MPG stay prior of the joints around the placed neutral pose (stage 2)
     place_stay_weight: float = 1.0  # joints all but frozen while the neutral body is placed (stage 1)
     refine_shift: float = 0.15  # m: how far stage 2 may move the root from where stage 1 placed it
     min_visible: int = 8
