@@ -181,10 +181,15 @@ class MultiStepProjectionGradient:
 
         floor_scale = 1.0 / (cfg.floor_sigma * self._focal)
 
+        support: list[np.ndarray] = []  # support height under each ankle, looked up once per frame
+
         def evaluate(q: np.ndarray, solve_translation: bool):
             kp, J = keypoints_jacobian(self.body, q)
-            ankle = _ANKLES[int(np.argmin(kp[_ANKLES, 2]))]
-            ankle_target = float(self.support_height(kp[ankle])) + self._ankle_height
+            if not support:
+                support.append(np.asarray(self.support_height(kp[_ANKLES]), dtype=float))
+            lower = int(np.argmin(kp[_ANKLES, 2]))
+            ankle = _ANKLES[lower]
+            ankle_target = float(support[0][lower]) + self._ankle_height
             if solve_translation:
                 rel = kp[visible] - q[:3]
                 z_target = ankle_target - (kp[ankle, 2] - q[2])
