@@ -4,8 +4,11 @@
 
 For each clip (every ``.bvh``, and each ``NN.asf`` with its ``NN_01.amc``): skeleton family, output
 frames, estimated height (and the stature of the segment-scaled body), mean / max landmark error
-(cm), mean distance of the standing feet from the floor (cm), floor tilt removed (deg) and the
-wall-clock seconds of the whole retarget (reading excluded). ``shared`` is found next to the repository.
+(cm), mean distance of the standing feet from the floor (cm), mean height of the stance ankles
+above the body's rest ankle height (cm; the lower foot, horizontal speed < 0.2 m/s; ~0 for flat
+feet, see ``retarget.stance_ankle_height``), the toe-base pitch calibration (deg, left / right),
+floor tilt removed (deg) and the wall-clock seconds of the whole retarget (reading excluded).
+``shared`` is found next to the repository.
 """
 
 from __future__ import annotations
@@ -79,18 +82,25 @@ def main() -> None:
             "landmark_error_max_cm": 100 * err["landmark_error_max"],
             "foot_floor_cm": 100 * err["foot_floor_distance"],
             "foot_floor_signed_cm": 100 * err["foot_floor"]["signed_mean"],
+            "stance_ankle_cm": 100 * err["stance_ankle_height"],
+            "stance_ankle_left_cm": 100 * err["stance_ankle"]["left"],
+            "stance_ankle_right_cm": 100 * err["stance_ankle"]["right"],
+            "toe_pitch_offset_deg": motion.meta["toe_pitch_offset_deg"],
             "floor_tilt_deg": motion.meta["floor_tilt_deg"],
             "net_speed_m_s": speed,
             "seconds": seconds,
         })
     head = (f"{'clip':<12} {'family':<9} {'frames':>6} {'drop':>4} {'height':>6} {'stature':>7} "
-            f"{'err cm':>6} {'max cm':>6} {'feet cm':>7} {'tilt':>5} {'m/s':>5} {'s':>5}")
+            f"{'err cm':>6} {'max cm':>6} {'feet cm':>7} {'stance ankle cm':>15} {'toe deg L/R':>11} "
+            f"{'tilt':>5} {'m/s':>5} {'s':>5}")
     print(head)
     print("-" * len(head))
     for r in rows:
+        toe = "{:.0f}/{:.0f}".format(*r["toe_pitch_offset_deg"])
         print(f"{r['clip']:<12} {r['family']:<9} {r['frames']:>6} {r['frames_dropped']:>4} {r['height']:>6.3f} "
               f"{r['stature']:>7.3f} {r['landmark_error_mean_cm']:>6.2f} {r['landmark_error_max_cm']:>6.1f} "
-              f"{r['foot_floor_cm']:>7.2f} {r['floor_tilt_deg']:>5.2f} {r['net_speed_m_s']:>5.2f} {r['seconds']:>5.2f}")
+              f"{r['foot_floor_cm']:>7.2f} {r['stance_ankle_cm']:>15.2f} {toe:>11} "
+              f"{r['floor_tilt_deg']:>5.2f} {r['net_speed_m_s']:>5.2f} {r['seconds']:>5.2f}")
     total = sum(r["seconds"] for r in rows)
     print(f"{len(rows)} clips, {sum(r['frames'] for r in rows)} frames, {total:.1f} s")
     if args.json:

@@ -4,7 +4,9 @@ Retargeting (:mod:`embodied_pose.motion.retarget`) fits our skeleton to a few *l
 that both skeletons agree on (hip, knee and ankle centres, shoulders, elbows, wrists, ...). A table
 maps each landmark (one of our 24 joints) to one source joint, or to the mean of several source
 joints, and gives it a weight: low for the points whose anatomical meaning differs between rigs
-(pelvis, neck, head, toe base, hand).
+(pelvis, neck, head, toe base, hand). The toe base gives a direction only: how far below the ankle
+a rig puts it differs from our ball-of-foot joint, so the retargeting turns it until the standing
+feet are flat (:attr:`LandmarkTable.toe_calibration`).
 
 Conventions checked on the real files in ``shared/data/mocap/cmu`` (see ``SOURCES.md`` there):
 
@@ -73,6 +75,10 @@ class LandmarkTable:
             hip-to-pelvis height (0.045 H for the anthropometric skeleton, like SMPL's).
         weights: per-landmark weight overrides (our joint index -> weight).
         optional: landmarks that are simply left out when the source lacks their joints.
+        toe_calibration: the toe-base landmark gives a direction only, calibrated so that the
+            standing feet are flat (``retarget.calibrate_toe_targets``): a rig's toe base is not
+            our ball-of-foot joint (the cgspeed CMU skeleton stands subject 02 with its toe base
+            29-35 degrees below the ankle, ours is 13.7). False for our own skeleton.
     """
 
     family: str
@@ -80,6 +86,7 @@ class LandmarkTable:
     pelvis_up: tuple[str, ...] = ()
     weights: dict[int, float] | None = None
     optional: frozenset[int] = frozenset({22, 23})
+    toe_calibration: bool = True
 
     def weight(self, joint: int) -> float:
         """Weight of the landmark on our joint ``joint``."""
@@ -216,6 +223,7 @@ _DAZ = LandmarkTable(
 _SMPL = LandmarkTable(
     family="smpl",
     sources={j: (JOINT_NAMES[j],) for j in LANDMARK_JOINTS},
+    toe_calibration=False,
 )
 
 #: Landmark tables by skeleton family.

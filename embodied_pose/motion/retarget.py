@@ -21,7 +21,13 @@ Pipeline of :func:`retarget` for a :class:`~embodied_pose.motion.skeletal.Skelet
    below them), so the target is the midpoint of the two hip landmarks moved by our body's own
    hip-to-pelvis height along the source's lower-spine direction (mid-hip to the table's
    ``pelvis_up`` joint, made perpendicular to the hip axis). Weight 0.5.
-6. **IK**, frame by frame: Gauss-Newton on the weighted landmark residuals with the analytic
+6. **Toe bases.** A rig's toe-base joint is not our ball of foot: standing, it lies 2-11 cm below
+   the ankle depending on the subject's foot calibration (subject 02 of the cgspeed BVH release
+   stands with it 29-35 degrees below the ankle, ours is 13.7), and matching it would stand our
+   feet on tiptoe. :func:`calibrate_toe_targets` keeps only its direction, turned up per foot by
+   the source's median standing pitch minus ours, and kept consistent with the ankle's height
+   while the foot stands; the target is our own ankle -> ball length along it.
+7. **IK**, frame by frame: Gauss-Newton on the weighted landmark residuals with the analytic
    Jacobian of `embodied_pose.body.kinematics`, warm-started from the previous frame (the root
    translation moved by the pelvis target's displacement), a few iterations per frame; small
    quadratic regularisers pull towards the previous frame and towards zero, per axis
@@ -33,11 +39,13 @@ Pipeline of :func:`retarget` for a :class:`~embodied_pose.motion.skeletal.Skelet
    targets and runs damped (Levenberg-Marquardt) steps three ways (within the limits; without
    limits, then within; within wide boxes, then within the limits), keeping the best; a frame whose
    worst landmark suddenly ends farther than 8 cm from its target is solved again that way.
-7. **Floor.** A small tilt of the source's floor, seen in the foot contacts, is removed first
+8. **Floor.** A small tilt of the source's floor, seen in the standing ankles, is removed first
    (:func:`level_floor`, a rigid rotation of the whole clip by at most 3 degrees; several CMU
    sessions are tilted by ~1 degree), then one vertical shift for the whole clip
    (:func:`floor_shift`) puts the median lowest foot-capsule point of the standing feet near the
-   bottom of the clip at z = 0. Nothing moves per frame.
+   bottom of the clip at z = 0. Nothing moves per frame, but :func:`settle_feet` then turns a foot
+   that dips into the floor (heel strike, roll-off) about its ankle and bends its toes up, the
+   ankle joints staying where the IK put them.
 
 Joint limits (:func:`clamp_to_limits`): by default the simulated humanoid's own hinge ranges
 (``embodied_pose.humanoid.mjcf.JOINT_RANGES_DEG``, each joint's rotation decomposed in its hinge
@@ -61,7 +69,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from embodied_pose.body.kinematics import forward_kinematics, points_jacobian
-from embodied_pose.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from embodied_pose.body.rotations import axis_angle_to_matrix, elementary_rotation, matrix_to_axis_angle
 from embodied_pose.body.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask
 from embodied_pose.body.smpl import SMPL_TO_BODY
 from embodied_pose.body.surface import capsules_world
@@ -79,12 +87,15 @@ __all__ = [
     "JOINT_LIMITS_DEG",
     "LIMIT_MODES",
     "RetargetError",
+    "TOE_PITCH_OFFSET_MAX_DEG",
     "amass_to_motion",
+    "calibrate_toe_targets",
     "clamp_to_limits",
     "default_zero_weight",
     "derive_pelvis",
     "estimate_body",
     "fit_segment_scales",
+    "foot_pitch",
     "floor_shift",
     "foot_floor_distance",
     "joint_limits",
@@ -96,8 +107,11 @@ __all__ = [
     "retarget",
     "retarget_error",
     "retarget_file",
+    "settle_feet",
     "solve_ik",
+    "source_contacts",
     "source_landmarks",
+    "stance_ankle_height",
     "standing_feet",
 ]
 
@@ -797,6 +811,38 @@ def foot_floor_distance(body: Body, pose: np.ndarray, fps: float, speed: float =
     return out
 
 
+def stance_ankle_height(body: Body, pose: np.ndarray, fps: float, speed: float = 0.2) -> dict[str, float]:
+    """How far the ankle joints of the stance feet are above their rest height (flat feet: ~0).
+
+    A foot is in stance in a frame when the horizontal speed of its centre (mean of its ankle and
+    toe joints) is below ``speed`` m/s and it is the lower foot (its lowest capsule point at most
+    the other foot's). A foot on tiptoe, or flat but floating, has its ankle above the body's rest
+    ankle height (``body.rest_joints[7 / 8, 2]``, the rest pose standing on z = 0).
+    pose (T, 75) -> {'mean': mean ankle height minus rest ankle height over the stance samples, m
+    (NaN if none), 'left', 'right' (the same per foot), 'samples': number of stance samples}
+    """
+    pose = np.asarray(pose, dtype=float)
+    joints = forward_kinematics(body, pose).joints
+    low = lowest_foot_points(body, pose)
+    rest = body.rest_joints
+    out: dict[str, float] = {}
+    both = []
+    for side, (ankle, toe) in enumerate(FOOT_BODIES):
+        centre = 0.5 * (joints[:, ankle, :2] + joints[:, toe, :2])
+        if len(pose) > 1:
+            slow = np.linalg.norm(np.gradient(centre, axis=0) * fps, axis=-1) < speed
+        else:
+            slow = np.ones(len(pose), dtype=bool)
+        stance = slow & (low[:, side] <= low[:, 1 - side])
+        d = joints[stance, ankle, 2] - rest[ankle, 2]
+        out[("left", "right")[side]] = float(d.mean()) if d.size else float("nan")
+        both.append(d)
+    d = np.concatenate(both)
+    out["mean"] = float(d.mean()) if d.size else float("nan")
+    out["samples"] = float(d.size)
+    return out
+
+
 def floor_shift(body: Body, pose: np.ndarray, fps: float) -> float:
     """The one vertical shift (m, to add to z) that stands a clip on the floor z = 0.
 
@@ -812,6 +858,127 @@ def floor_shift(body: Body, pose: np.ndarray, fps: float) -> float:
     if contacts.size >= max(10, int(0.02 * len(low))):
         return -float(np.median(contacts))
     return -p5
+
+
+def _z_coefficients(G: np.ndarray, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) with (G R_y(t) R p)_z = A cos t + B sin t + C. G, R: (T, 3, 3); p: (3,) -> 3 x (T,)"""
+    q = R @ p  # (T, 3)
+    g = G[:, 2, :]
+    return g[:, 0] * q[:, 0] + g[:, 2] * q[:, 2], g[:, 0] * q[:, 2] - g[:, 2] * q[:, 0], g[:, 1] * q[:, 1]
+
+
+def _foot_clearance(base: np.ndarray, ends: list, angle: np.ndarray) -> np.ndarray:
+    """Lowest of the capsule end heights base + A cos t + B sin t + C (ends: (A, B, C) of
+    :func:`_z_coefficients`, each (T,)) at angles t: (T,) or (1, G) -> (T,) or (T, G)"""
+    if angle.ndim == 2:
+        base = base[:, None]
+        ends = [(A[:, None], B[:, None], C[:, None]) for A, B, C in ends]
+    return base + np.min([A * np.cos(angle) + B * np.sin(angle) + C for A, B, C in ends], axis=0)
+
+
+def _dilate(x: np.ndarray, n: int) -> np.ndarray:
+    """max over k of x[t + k] (1 - |k| / (n + 1)), |k| <= n: each value eased in and out over n
+    samples. x (T,) >= 0 -> (T,)"""
+    out = np.array(x, dtype=float, copy=True)
+    for k in range(1, n + 1):
+        w = 1.0 - k / (n + 1.0)
+        out[:-k] = np.maximum(out[:-k], w * x[k:])
+        out[k:] = np.maximum(out[k:], w * x[:-k])
+    return out
+
+
+def _least_turn(f: np.ndarray, grid: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Per frame, 0 where the clearance f (T, G) at angle 0 is at least ``floor`` (T,); else the grid
+    angle closest to 0 where it is; where none is, the angle of the largest clearance. -> (T,)"""
+    ok = f >= floor[:, None]
+    need = ~ok[:, int(np.argmin(np.abs(grid)))]
+    closest = np.where(ok, np.abs(grid)[None, :], np.inf).argmin(axis=1)
+    best = np.where(ok.any(axis=1), closest, f.argmax(axis=1))
+    return np.where(need, grid[best], 0.0)
+
+
+def settle_feet(
+    body: Body,
+    pose: np.ndarray,
+    *,
+    limits: str | bool = "humanoid",
+    tolerance: float = 0.002,
+    max_turn_deg: float = 30.0,
+    ramp: int = 3,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Turn the feet that dip into the floor z = 0 about their ankles, and bend their toes up.
+
+    The ankle follows the source's ankle, but our foot is not the source's: at heel strike and
+    roll-off a foot turned like the source's can dip its heel, ball or (rigid, the toe joint being
+    unobservable) toes 1-3 cm into the floor, which a simulated humanoid feels as scuffing. Per
+    frame and foot, with the ankle joint kept where it is:
+
+    1. where the heel-to-ball capsule reaches deeper than ``tolerance`` below z = 0, the ankle's
+       hinge about the shank's lateral axis is turned by the least angle (up to ``max_turn_deg``,
+       0.25 degree steps) that lifts it out, toes down for a low heel and up for a low ball (a
+       foot whose ankle is simply too low ends as little below the floor as it can: flat);
+    2. where the toe capsule then reaches below the floor (below the ball, if that is below it),
+       the toe joint bends up by the least angle that lifts it (at most 60 degrees, the toe's
+       extension range), as a foot rolling off its ball does.
+
+    Each turn and bend eases in and out over ``ramp`` frames on either side (a foot slapped flat at
+    heel strike, toes snapping straight at toe-off would jump by 30-40 degrees in one frame),
+    except where easing a foot's turn would dip its other end deeper.
+
+    Both are rotations about the joint's own hinge y axis applied before its local rotation, so
+    the humanoid's hinge order (yxz for the legs) sees a change of its first angle only; the
+    result is projected into ``limits`` (:func:`clamp_to_limits`). pose (T, 75) (floor already at
+    z = 0) -> (pose (a copy), {'feet_turned': fraction of foot samples turned in step 1,
+    'toes_bent': fraction in step 2, 'depth_before' / 'depth_after': deepest foot point below the
+    floor over the clip, m})
+    """
+    pose = np.array(pose, dtype=float, copy=True)
+    T = len(pose)
+    info: dict[str, Any] = {"feet_turned": 0.0, "toes_bent": 0.0, "depth_before": 0.0, "depth_after": 0.0}
+    if T == 0:
+        return pose, info
+    depth = -lowest_foot_points(body, pose).min()
+    info["depth_before"] = info["depth_after"] = float(max(depth, 0.0))
+    if depth <= tolerance:
+        return pose, info
+    kin = forward_kinematics(body, pose)
+    a, b, r = body.capsules
+    step = np.deg2rad(0.25)
+    foot_grid = np.arange(-np.deg2rad(max_turn_deg), np.deg2rad(max_turn_deg) + step / 2, step)
+    toe_grid = np.arange(-np.deg2rad(60.0), step / 2, step)  # toes up: -y
+    turned = bent = 0
+    for ankle, toe in FOOT_BODIES:
+        G = kin.rotations[:, PARENTS[ankle]]  # the shank's world rotation
+        R_ankle = kin.local[:, ankle]
+        z0 = kin.joints[:, ankle, 2]
+        ends = [_z_coefficients(G, R_ankle, p) for p in (a[ankle], b[ankle])]  # heel point, ball joint
+        clearance = _foot_clearance(z0 - r[ankle], ends, foot_grid[None, :])  # (T, grid)
+        phi = _least_turn(clearance, foot_grid, np.full(T, -tolerance))
+        if ramp > 0 and np.any(phi):
+            # ease into and out of each turn over ``ramp`` frames, where that dips no end deeper
+            eased = _dilate(np.maximum(phi, 0.0), ramp) - _dilate(np.maximum(-phi, 0.0), ramp)
+            base = z0 - r[ankle]
+            keep = _foot_clearance(base, ends, eased) >= np.minimum(_foot_clearance(base, ends, phi), -tolerance)
+            phi = np.where(keep, eased, phi)
+        turned += int(np.count_nonzero(phi))
+        R_ankle = elementary_rotation("y", phi) @ R_ankle
+        G_foot = G @ R_ankle
+        ball_z = z0 + (G_foot @ body.offsets[toe])[:, 2]
+        R_toe = kin.local[:, toe]
+        tip = _foot_clearance(ball_z - r[toe], [_z_coefficients(G_foot, R_toe, b[toe])], toe_grid[None, :])
+        floor = np.minimum(ball_z - r[toe], 0.0) - tolerance  # not below the floor, nor below the ball
+        psi = _least_turn(tip, toe_grid, floor)
+        if ramp > 0 and np.any(psi):  # the toes too straighten out over a few frames after roll-off
+            psi = np.maximum(-_dilate(-psi, ramp), toe_grid[0])
+        bent += int(np.count_nonzero(psi))
+        R_toe = elementary_rotation("y", psi) @ R_toe
+        pose[:, 3 + 3 * ankle : 6 + 3 * ankle] = matrix_to_axis_angle(R_ankle)
+        pose[:, 3 + 3 * toe : 6 + 3 * toe] = matrix_to_axis_angle(R_toe)
+    pose = clamp_to_limits(pose, limits)
+    info["feet_turned"] = turned / (2 * T)
+    info["toes_bent"] = bent / (2 * T)
+    info["depth_after"] = float(max(-lowest_foot_points(body, pose).min(), 0.0))
+    return pose, info
 
 
 def _landmark_errors(body: Body, pose: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -833,27 +1000,24 @@ def level_floor(
 
     Several CMU sessions were captured with the floor tilted by about 1 degree in the capture frame
     (subject 07: -1.0 deg in every clip, 02_01: -0.9 deg): the standing toes climb 4-5 cm over a
-    walk across the room, which no single vertical shift can put on the floor. The toe-base
-    landmarks of standing feet (horizontal foot speed < 0.2 m/s, not more than 5 cm above the
-    other foot) are fitted with a plane z = c + g . (x, y), its slope fitted only along the
-    horizontal directions the contacts spread over by at least ``min_spread`` (m, std). The plane is
-    trusted when the tilt is between ``min_tilt_deg`` and ``max_tilt_deg`` and the contacts lie
-    within ``max_residual`` (m, std) of it (uneven terrain does not, so it is left alone).
+    walk across the room, which no single vertical shift can put on the floor. The ankle
+    landmarks of standing feet (:func:`source_contacts`: horizontal foot speed < 0.2 m/s, not more
+    than 5 cm above the other foot) are fitted with a plane z = c + g . (x, y), its slope fitted
+    only along the horizontal directions the contacts spread over by at least ``min_spread`` (m,
+    std). The plane is trusted when the tilt is between ``min_tilt_deg`` and ``max_tilt_deg`` and
+    the contacts lie within ``max_residual`` (m, std) of it (uneven terrain does not, so it is left
+    alone). Ankles, not toe bases: how far a rig's toe base sits below the ankle of a standing foot
+    depends on its foot calibration and may change within a clip (05_06 stands with the toe base
+    17 degrees below the ankle early on, 55-75 degrees later, the ankle at the same height), which
+    a toe-base fit reads as a 0.8 degree tilt.
 
     landmarks: (T, L, 3) in :data:`LANDMARK_JOINTS` order at ``fps``.
     -> (R (3, 3), centre (3,), tilt in degrees): level points are ``(p - centre) @ R.T + centre``;
        R is the identity (tilt 0) when no trustworthy tilt is found
     """
     eye = (np.eye(3), np.zeros(3), 0.0)
-    toes = landmarks[:, [_K[10], _K[11]]]  # (T, 2, 3)
-    ankles = landmarks[:, [_K[7], _K[8]]]
-    if len(landmarks) < 3 or not np.all(np.isfinite(toes)) or not np.all(np.isfinite(ankles)):
-        return eye
-    centre_xy = 0.5 * (toes[..., :2] + ankles[..., :2])
-    speed = np.linalg.norm(np.gradient(centre_xy, axis=0), axis=-1) * fps
-    low = np.minimum(toes[..., 2], ankles[..., 2])  # (T, 2)
-    contact = (speed < 0.2) & (low <= low.min(axis=1, keepdims=True) + 0.05)
-    pts = toes[contact]
+    contact = source_contacts(landmarks, fps)  # all False when a foot landmark is unseen
+    pts = landmarks[:, [_K[7], _K[8]]][contact]  # standing ankles (N, 3)
     if len(pts) < 30:
         return eye
     mean_xy = pts[:, :2].mean(axis=0)
@@ -881,6 +1045,150 @@ def level_floor(
     R = axis_angle_to_matrix(axis / np.linalg.norm(axis) * angle)
     centre = np.array([mean_xy[0], mean_xy[1], coef[0]])
     return R, centre, tilt
+
+
+def source_contacts(landmarks: np.ndarray, fps: float, speed: float = 0.2, raised: float = 0.05) -> np.ndarray:
+    """Which feet of a source motion stand, frame by frame.
+
+    A foot stands when the horizontal speed of its centre (mean of its ankle and toe-base
+    landmarks) is below ``speed`` m/s and its lower landmark is at most ``raised`` m above the
+    other foot's lower one (the rule of :func:`standing_feet`, on the source's landmarks).
+    landmarks: (T, L, 3) in :data:`LANDMARK_JOINTS` order at ``fps`` -> (T, 2) bool (left, right);
+    all False with fewer than 3 frames or a foot landmark unseen
+    """
+    toes = landmarks[:, [_K[10], _K[11]]]  # (T, 2, 3)
+    ankles = landmarks[:, [_K[7], _K[8]]]
+    if len(landmarks) < 3 or not np.all(np.isfinite(toes)) or not np.all(np.isfinite(ankles)):
+        return np.zeros((len(landmarks), 2), dtype=bool)
+    centre_xy = 0.5 * (toes[..., :2] + ankles[..., :2])
+    v = np.linalg.norm(np.gradient(centre_xy, axis=0), axis=-1) * fps
+    low = np.minimum(toes[..., 2], ankles[..., 2])  # (T, 2)
+    return (v < speed) & (low <= low.min(axis=1, keepdims=True) + raised)
+
+
+def foot_pitch(v: np.ndarray) -> np.ndarray:
+    """Downward pitch (radians) of ankle -> toe vectors below the horizontal. v (..., 3) -> (...)"""
+    v = np.asarray(v, dtype=float)
+    return np.arctan2(-v[..., 2], np.linalg.norm(v[..., :2], axis=-1))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _rotate(v: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rodrigues: v (..., 3) about unit axes (..., 3) by angles (...) (right hand) -> (..., 3)"""
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    return v * c + np.cross(axis, v) * s + axis * np.sum(axis * v, axis=-1, keepdims=True) * (1.0 - c)
+
+
+def _ramp_around(mask: np.ndarray, n: int) -> np.ndarray:
+    """1 where ``mask`` is True, falling linearly to 0 over the ``n`` samples on either side of each
+    True run (1 - d / (n + 1) at distance d). mask (T,) -> (T,) in [0, 1]"""
+    m = np.asarray(mask, dtype=bool)
+    T = len(m)
+    idx = np.arange(T)
+    far = T + n + 1
+    before = idx - np.maximum.accumulate(np.where(m, idx, -far))  # distance to the last True at or before
+    after = np.minimum.accumulate(np.where(m, idx, T + far)[::-1])[::-1] - idx  # ... at or after
+    dist = np.minimum(before, after)
+    return np.clip(1.0 - dist / (n + 1.0), 0.0, 1.0)
+
+
+#: Largest per-side toe-pitch calibration :func:`calibrate_toe_targets` applies (degrees).
+TOE_PITCH_OFFSET_MAX_DEG = 45.0
+
+
+def calibrate_toe_targets(
+    targets: np.ndarray,
+    body: Body,
+    fps: float,
+    *,
+    min_samples: int = 8,
+    heel_tolerance_deg: float = 3.0,
+    toe_up_deg: float = 10.0,
+    ramp_s: float = 0.1,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Toe-base targets that keep the source's heading and pitch changes but stand our feet flat.
+
+    Why: the source's toe-base landmark is not our ball-of-foot joint. The cgspeed CMU BVH files
+    put every subject's angles on one skeleton whose toe base is 2.4 cm below the ankle, so the
+    standing foot of subject 02 (02_01) points 29-35 degrees down, subject 01's 15-17, while our
+    rest foot (ankle -> ball (0.070 H, 0, -0.017 H)) points 13.7 degrees down. Matching that toe
+    makes our stance foot plantar-flexed (heel up, ankle 5-6 cm above its rest height, the floor
+    shift then standing the clip on the toes). Subject 05 (05_06) even switches, within one clip,
+    between standing toes 17 and 55-75 degrees down with the ankle at the same height.
+
+    What, per foot, on the (levelled) source landmarks at ``fps``:
+
+    1. *Calibration.* Standing frames (:func:`source_contacts`): the median pitch of the source's
+       ankle -> toe-base vector, minus our rest pitch, is a constant offset (clipped to
+       :data:`TOE_PITCH_OFFSET_MAX_DEG`; 0 with fewer than ``min_samples`` standing frames on both
+       sides, the other side's with fewer on this one). Every frame's vector is turned by it (up
+       where the source's toe base is the deeper) about the foot's own lateral axis
+       (perpendicular to the foot and the shank, knee -> ankle), like a rigid error in the
+       source's foot bone, so heel strike, roll-off and swing keep their shape.
+    2. *Stance check.* While the foot stands (fading out over ``ramp_s`` before and after each
+       standing run), the pitch is kept consistent with the ankle's height: at most the
+       pitch of our foot pivoting on the ball to lift the ankle by as much as the source's ankle
+       is above its flat-stance height (25th percentile of its standing heights), plus
+       ``heel_tolerance_deg``; at least our rest pitch minus ``toe_up_deg``. Consistent sources
+       (a walk) are inside this band; a toe base dropping through the floor (05_06) is not.
+    3. The target is our ankle -> ball length along that direction from the ankle target: the
+       toe base gives only a direction.
+
+    targets: (T, L, 3) in :data:`LANDMARK_JOINTS` order; body: ours (its ankle -> ball offsets).
+    -> (targets with the toe-base rows replaced (a copy),
+        {'toe_pitch_offset_deg': [left, right], 'stance_clamped_fraction': [left, right]
+         (share of the standing frames whose pitch step 2 changed by more than a degree)})
+    """
+    out = np.array(targets, dtype=float, copy=True)
+    T = len(targets)
+    contact = source_contacts(targets, fps)
+    sides = ((7, 4, 10), (8, 5, 11))
+    src_pitch: list[float | None] = []
+    for side, (ankle, _, toe) in enumerate(sides):
+        st = contact[:, side]
+        v = targets[st, _K[toe]] - targets[st, _K[ankle]]
+        src_pitch.append(float(np.median(foot_pitch(v))) if st.sum() >= min_samples else None)
+    info: dict[str, Any] = {"toe_pitch_offset_deg": [0.0, 0.0], "stance_clamped_fraction": [0.0, 0.0]}
+    if all(p is None for p in src_pitch):
+        return out, info
+    lim = np.deg2rad(TOE_PITCH_OFFSET_MAX_DEG)
+    n_ramp = int(round(ramp_s * fps))
+    for side, (ankle, knee, toe) in enumerate(sides):
+        a, k, t = targets[:, _K[ankle]], targets[:, _K[knee]], targets[:, _K[toe]]
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(k)) and np.all(np.isfinite(t))):
+            continue
+        off = body.offsets[toe]
+        length = float(np.linalg.norm(off))
+        rest = float(np.arctan2(-off[2], np.hypot(off[0], off[1])))
+        src = src_pitch[side] if src_pitch[side] is not None else src_pitch[1 - side]
+        delta = float(np.clip(src - rest, -lim, lim))
+        v = t - a
+        # 1. calibration about the foot's lateral axis (world horizontal if the foot is along the shank)
+        lat = np.cross(v, k - a)
+        weak = np.linalg.norm(lat, axis=-1) < 0.2 * np.linalg.norm(v, axis=-1) * np.linalg.norm(k - a, axis=-1)
+        lat[weak] = np.cross(v[weak], [0.0, 0.0, 1.0])
+        u = _unit(_rotate(_unit(v), _unit(lat), np.full(T, delta)))
+        # 2. stance: pitch within what the ankle's height allows
+        st = contact[:, side]
+        w = _ramp_around(st, n_ramp)
+        if st.sum() >= min_samples and np.any(w > 0):
+            pitch = foot_pitch(u)
+            flat = float(np.percentile(a[st, 2], 25))
+            rise = np.maximum(a[:, 2] - flat, 0.0)
+            hi = np.arcsin(np.clip(np.sin(rest) + rise / length, -1.0, 1.0)) + np.deg2rad(heel_tolerance_deg)
+            lo = rest - np.deg2rad(toe_up_deg)
+            want = pitch + w * (np.clip(pitch, lo, hi) - pitch)
+            horiz = np.cross(u, [0.0, 0.0, 1.0])  # turning about it by x lowers the pitch by x
+            ok = np.linalg.norm(horiz, axis=-1) > 1e-6
+            turn = np.where(ok, pitch - want, 0.0)
+            u = np.where(ok[:, None], _rotate(u, _unit(horiz), turn), u)
+            info["stance_clamped_fraction"][side] = float(np.mean(np.abs(turn[st]) > np.deg2rad(1.0)))
+        out[:, _K[toe]] = a + length * u
+        info["toe_pitch_offset_deg"][side] = float(np.degrees(delta))
+    return out, info
 
 
 def _apply_level(points: np.ndarray, level: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
@@ -971,6 +1279,8 @@ def retarget(
     drop_rest_frame: bool | None = None,
     level: bool = True,
     config: IKConfig | None = None,
+    calibrate_toes: bool | None = None,
+    settle_feet_on_floor: bool = True,
 ) -> Motion:
     """Retarget a source motion onto our skeleton (see the module docstring for the steps).
 
@@ -981,7 +1291,11 @@ def retarget(
     segment scales are still fitted to the source); scale_segments: fit `segment_scale` when the
     body is estimated; drop_rest_frame: True drops frame 0, False nothing, None (default) the
     prepended rest frames found by :func:`leading_rest_frames`; level: remove a small tilt of the
-    source's floor (:func:`level_floor`); config: IK settings.
+    source's floor (:func:`level_floor`); config: IK settings; calibrate_toes: turn the toe-base
+    targets so that the standing feet are flat (:func:`calibrate_toe_targets`); None (default):
+    the landmark table's ``toe_calibration`` (on for every mocap rig, off for our own skeleton);
+    settle_feet_on_floor: after the floor shift, lift feet that dip into the floor by turning
+    them about the ankle and bending the toes (:func:`settle_feet`).
 
     -> Motion (T_out, 75) at ``fps_out``, name = the source file's stem, meta: ``source``,
     ``family``, ``format``, ``fps_in``, ``fps_out``, ``frames_in``, ``frames_dropped`` (list of source
@@ -989,7 +1303,11 @@ def retarget(
     ``stature`` (of the scaled body), ``segment_lengths`` (source, m), ``floor_tilt_deg`` and
     ``floor_level`` (the levelling rotation and its centre, or None), ``floor_shift`` (m added to
     z after levelling), ``pelvis`` ('derived' or 'source'), ``landmark_error_mean`` and
-    ``landmark_error_max`` (m), ``ik_seconds``, ``seconds``, ``notes``.
+    ``landmark_error_max`` (m, against the source's landmarks, the toe bases as they are),
+    ``toe_pitch_offset_deg`` and ``toe_stance_clamped_fraction`` (left, right; see
+    :func:`calibrate_toe_targets`, zeros when not calibrated), ``stance_ankle_height`` (m, mean of
+    :func:`stance_ankle_height`), ``feet_settled`` (the fractions of :func:`settle_feet`),
+    ``ik_seconds``, ``seconds``, ``notes``.
     """
     t_start = time.perf_counter()
     fps_out = check_fps_out(fps_out)
@@ -1028,14 +1346,27 @@ def retarget(
     weights = np.array([table.weight(j) for j in LANDMARK_JOINTS])
     if np.isnan(targets[:, _K[0]]).all():
         weights[_K[0]] = 0.0
+    toe_info: dict[str, Any] = {"toe_pitch_offset_deg": [0.0, 0.0], "stance_clamped_fraction": [0.0, 0.0]}
+    ik_targets = targets
+    if table.toe_calibration if calibrate_toes is None else calibrate_toes:
+        ik_targets, toe_info = calibrate_toe_targets(targets, body, fps_out)
+        turned = toe_info["toe_pitch_offset_deg"]
+        if max(abs(d) for d in turned) >= 2.0:
+            notes.append(
+                f"toe-base targets turned up by {turned[0]:.1f} / {turned[1]:.1f} deg (left / right): the "
+                "source's standing toe base lies lower below the ankle than our ball of foot"
+            )
     t_ik = time.perf_counter()
-    pose = solve_ik(body, targets, weights, config, progress=progress)
+    pose = solve_ik(body, ik_targets, weights, config, progress=progress)
     ik_seconds = time.perf_counter() - t_ik
 
     shift = floor_shift(body, pose, fps_out)
     pose[:, 2] += shift
     targets[..., 2] += shift
-    err = _landmark_errors(body, pose, targets)
+    settle: dict[str, Any] = {"feet_turned": 0.0, "toes_bent": 0.0}
+    if settle_feet_on_floor:
+        pose, settle = settle_feet(body, pose, limits=(config or IKConfig()).limits)
+    err = _landmark_errors(body, pose, targets)  # against the source's own landmarks
     meta: dict[str, Any] = {
         "source": skeletal.source,
         "family": table.family,
@@ -1055,6 +1386,10 @@ def retarget(
         "pelvis": "source" if table.sources.get(0) else "derived",
         "landmark_error_mean": float(np.nanmean(err)),
         "landmark_error_max": float(np.nanmax(err)),
+        "toe_pitch_offset_deg": [float(d) for d in toe_info["toe_pitch_offset_deg"]],
+        "toe_stance_clamped_fraction": [float(f) for f in toe_info["stance_clamped_fraction"]],
+        "stance_ankle_height": stance_ankle_height(body, pose, fps_out)["mean"],
+        "feet_settled": {k: float(settle[k]) for k in ("feet_turned", "toes_bent")},
         "ik_seconds": ik_seconds,
         "seconds": time.perf_counter() - t_start,
         "notes": notes + list(skeletal.meta.get("notes", [])),
@@ -1072,7 +1407,11 @@ def retarget_error(skeletal: SkeletalMotion, motion: Motion) -> dict[str, Any]:
 
     -> {'landmark_error_mean': m, 'landmark_error_max': m, 'per_landmark': {our joint name: mean m},
         'foot_floor_distance': m (mean over standing feet), 'foot_floor': the dict of
-        :func:`foot_floor_distance`}
+        :func:`foot_floor_distance`, 'stance_ankle_height': m (mean of :func:`stance_ankle_height`:
+        how far the stance ankles are above their rest height), 'stance_ankle': its dict}
+
+    The toe-base errors include the turn of :func:`calibrate_toe_targets` (a few cm where the
+    source's standing toe base is far below its ankle, as in 02_01 and 05_06).
     """
     table = find_table(skeletal.names, motion.meta.get("family", skeletal.meta.get("family")))
     start = float(motion.meta.get("source_start_time", 0.0))
@@ -1083,12 +1422,15 @@ def retarget_error(skeletal: SkeletalMotion, motion: Motion) -> dict[str, Any]:
     targets[..., 2] += float(motion.meta.get("floor_shift", 0.0))
     err = _landmark_errors(motion.body, motion.pose, targets)
     feet = foot_floor_distance(motion.body, motion.pose, motion.fps)
+    ankle = stance_ankle_height(motion.body, motion.pose, motion.fps)
     return {
         "landmark_error_mean": float(np.nanmean(err)),
         "landmark_error_max": float(np.nanmax(err)),
         "per_landmark": {JOINT_NAMES[j]: float(np.nanmean(err[:, k])) for k, j in enumerate(LANDMARK_JOINTS)},
         "foot_floor_distance": feet["mean"],
         "foot_floor": feet,
+        "stance_ankle_height": ankle["mean"],
+        "stance_ankle": ankle,
     }
 
 

@@ -22,7 +22,9 @@ from embodied_pose.motion.retarget import (
     retarget,
     retarget_error,
     retarget_file,
+    settle_feet,
     source_landmarks,
+    stance_ankle_height,
 )
 from embodied_pose.motion.skeletal import SkeletalMotion
 
@@ -216,6 +218,85 @@ def test_level_floor_removes_a_tilt() -> None:
     assert retarget_error(sk, motion)["foot_floor_distance"] < 2e-3
 
 
+def _rig_feet(drop_deg: np.ndarray) -> tuple[Body, SkeletalMotion]:
+    """Our body standing flat and hopping forwards (as above), written as a source whose toe base
+    is turned down by ``drop_deg`` (T,) about the ankle, like a rig with a deeper toe base."""
+    body = Body(1.7)
+    T = len(drop_deg)
+    pose = np.zeros((T, 75))
+    pose[:, 2] = body.offsets[0, 2]
+    pose[:, 0] = np.repeat(np.linspace(0.0, 3.0, 9), 10)[:T]
+    joints = joint_positions(body, pose)
+    R = elementary_rotation("y", np.deg2rad(drop_deg))  # +y turns x (forwards) down
+    for ankle, toe in ((7, 10), (8, 11)):
+        joints[:, toe] = joints[:, ankle] + np.einsum("tij,tj->ti", R, joints[:, toe] - joints[:, ankle])
+    return body, SkeletalMotion(JOINT_NAMES, PARENTS, joints, 30.0, "rig", {"family": "smpl"})
+
+
+def test_toe_calibration_stands_a_rig_foot_flat() -> None:
+    # a rig whose standing toe base is 20 degrees deeper than our ball of foot: matched as it is,
+    # our feet stand on tiptoe; calibrated, the offset is found and the feet are flat
+    body, sk = _rig_feet(np.full(90, 20.0))
+    tiptoe = retarget(sk, body=body, calibrate_toes=False)
+    assert tiptoe.meta["stance_ankle_height"] > 0.04
+    flat = retarget(sk, body=body, calibrate_toes=True)
+    np.testing.assert_allclose(flat.meta["toe_pitch_offset_deg"], [20.0, 20.0], atol=0.1)
+    assert abs(flat.meta["stance_ankle_height"]) < 1e-3
+    assert np.abs(flat.joints()[:, [7, 8], 2] - body.rest_joints[[7, 8], 2]).max() < 1e-3
+    assert np.abs(lowest_foot_points(body, flat.pose)).max() < 1e-3
+    err = retarget_error(sk, flat)
+    assert err["stance_ankle_height"] == pytest.approx(flat.meta["stance_ankle_height"])
+    assert err["per_landmark"]["L_foot"] == pytest.approx(2 * np.sin(np.deg2rad(10.0)) * 0.0718 * 1.7, rel=0.05)
+    # a toe base that switches between 20 and 50 degrees deeper within the clip, the ankle at the
+    # same height (as 05_06 does): the stance check keeps both halves flat within a centimetre
+    body, sk = _rig_feet(np.where(np.arange(90) < 45, 20.0, 50.0))
+    assert retarget(sk, body=body, calibrate_toes=False).meta["stance_ankle_height"] > 0.06
+    flat = retarget(sk, body=body, calibrate_toes=True)
+    assert min(flat.meta["toe_stance_clamped_fraction"]) > 0.5
+    ankle = flat.joints()[:, [7, 8], 2] - body.rest_joints[[7, 8], 2]
+    assert np.abs(ankle).max() < 0.01
+    assert np.abs(lowest_foot_points(body, flat.pose)).max() < 0.01
+    # our own skeleton's toe is ours: the 'smpl' table does not calibrate
+    assert retarget(sk, body=body).meta["toe_pitch_offset_deg"] == [0.0, 0.0]
+
+
+def test_stance_ankle_height_of_flat_and_raised_feet() -> None:
+    body = Body(1.7)
+    pose = np.zeros((10, 75))
+    pose[:, 2] = body.offsets[0, 2]
+    got = stance_ankle_height(body, pose, 30.0)
+    assert got["mean"] == pytest.approx(0.0, abs=1e-12) and got["samples"] == 20  # both feet at the same height
+    pose[:, 2] += 0.03  # floating 3 cm
+    pose[:, 6 + 3 * 6 + 1] = -0.3  # L_ankle (joint 7) dorsiflexed: toes up, the heel lower
+    got = stance_ankle_height(body, pose, 30.0)  # only the lower foot stands
+    assert got["samples"] == 10 and got["left"] == pytest.approx(0.03) and np.isnan(got["right"])
+
+
+def test_settle_feet_lifts_dipping_feet_about_the_ankle() -> None:
+    body = Body(1.7)
+    pose = np.zeros((4, 75))
+    pose[:, 2] = body.offsets[0, 2]  # standing flat on z = 0
+    ankle_y = {7: 3 + 3 * 7 + 1, 8: 3 + 3 * 8 + 1}
+    pose[1, ankle_y[7]] = 0.5  # left toes down: its ball and toes 7 cm into the floor
+    pose[2, ankle_y[7]] = -0.4  # left toes up: its heel 1 cm into the floor
+    pose[3, 2] += 0.04  # rolling off both balls, heels up, toes into the floor
+    pose[3, [ankle_y[7], ankle_y[8]]] = 0.75
+    assert lowest_foot_points(body, pose)[1:].min(axis=1).max() < -0.01
+    out, info = settle_feet(body, pose, ramp=0)  # frame by frame
+    assert np.abs(lowest_foot_points(body, out)).max() < 0.0021  # within the 2 mm tolerance
+    np.testing.assert_array_equal(out[0], pose[0])  # a foot on the floor is left alone
+    np.testing.assert_allclose(joint_positions(body, out)[:, :10], joint_positions(body, pose)[:, :10], atol=1e-12)
+    assert np.all(out[3, [3 + 3 * 10 + 1, 3 + 3 * 11 + 1]] < -0.1)  # toes bent up (extension is -y)
+    assert info["toes_bent"] > 0 and info["feet_turned"] > 0 and info["depth_after"] < 0.0021
+    assert limit_violation(out).max() < 1e-9
+    # as a sequence (the default), the toes bent in frame 3 straighten out over the frames around it
+    eased, _ = settle_feet(body, pose[[0, 0, 0, 0, 3, 0, 0, 0, 0]])  # ramp: 3 frames
+    toe = eased[:, 3 + 3 * 10 + 1]
+    assert toe[4] < -0.1 and np.all(np.diff(toe[:5]) < 0) and np.all(np.diff(toe[4:]) > 0)
+    assert toe[0] == 0.0 and toe[-1] == 0.0
+    assert np.abs(lowest_foot_points(body, eased)).max() < 0.0021
+
+
 # ----------------------------------------------------------------------------- AMASS
 
 
@@ -293,9 +374,33 @@ def test_clean_cmu_clips(name: str, frames: slice | None) -> None:
     err = retarget_error(sk, motion)
     assert err["landmark_error_mean"] < 0.03, err
     assert err["foot_floor_distance"] < 0.03, err
+    assert abs(err["stance_ankle_height"]) < 0.015, err  # flat stance feet, not tiptoe
     assert motion.meta["landmark_error_mean"] == pytest.approx(err["landmark_error_mean"])
     assert 1.5 < motion.body.height < 1.8
     assert limit_violation(motion.pose).max() < 1e-6
+
+
+@needs_cmu
+@pytest.mark.parametrize("name", ["02_01.bvh", "07_01.bvh"])
+def test_stance_feet_are_flat(name: str) -> None:
+    # 02_01 (the shipped demo walk): the cgspeed skeleton stands subject 02 with its toe base 29-35
+    # degrees below the ankle (ours: 13.7); matched as it is, the walk stands on tiptoe (the lower
+    # ankle 11.5-14.3 cm above the floor, rest 6.65 cm). 07_01: an iClone CC_Base walk.
+    sk = _clip(name)
+    motion = retarget(sk)
+    err = retarget_error(sk, motion)
+    stance = err["stance_ankle"]
+    assert stance["samples"] >= 30
+    for side in ("left", "right"):
+        assert abs(stance[side]) < 0.015, (name, stance)
+    assert err["landmark_error_mean"] < 0.03 and err["foot_floor_distance"] < 0.03, err
+    lower_ankle = motion.joints()[:, [7, 8], 2].min(axis=1)
+    assert abs(np.median(lower_ankle) - motion.body.rest_joints[7, 2]) < 0.015
+    if name == "02_01.bvh":
+        assert min(motion.meta["toe_pitch_offset_deg"]) > 10.0
+        assert retarget(sk, calibrate_toes=False).meta["stance_ankle_height"] > 0.04  # the tiptoe it fixes
+        assert lower_ankle.max() < 0.10
+        assert lowest_foot_points(motion.body, motion.pose).min() > -0.005  # no toe dug in at roll-off
 
 
 @needs_cmu
@@ -310,7 +415,9 @@ def test_cc_base_and_mocapnet_clips() -> None:
         xy = motion.pose[:, :2]
         speed = np.linalg.norm(xy[-1] - xy[0]) / motion.duration
         assert 0.6 < speed < 2.0, (motion.name, speed)  # a walk
-        assert retarget_error(_clip(Path(motion.meta["source"]).name), motion)["landmark_error_mean"] < 0.03
+        err = retarget_error(_clip(Path(motion.meta["source"]).name), motion)
+        assert err["landmark_error_mean"] < 0.03
+        assert abs(err["stance_ankle_height"]) < 0.015, (motion.name, err["stance_ankle"])
 
 
 @needs_cmu
