@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from embodied_pose.body import joint_positions
+from embodied_pose.control.controller import ControllerConfig
 from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.json_output import write_json
@@ -32,6 +34,7 @@ from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import place_in_scene
 from embodied_pose.motion.retarget import retarget_file
 from embodied_pose.observe.synthetic import sample_camera, synthesize
+from embodied_pose.policy import PolicyConfig
 from embodied_pose.scene import builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
@@ -50,12 +53,14 @@ def thirty_second_walk() -> Motion:
     return Motion(np.concatenate(chunks)[:900], walk.fps, walk.body, "walk_30s")
 
 
-def run(motion: Motion, scene_name: str, seed: int, physics: bool) -> tuple[dict, object]:
+def run(motion: Motion, scene_name: str, seed: int, physics: bool, base: EstimatorConfig | None = None,
+        ) -> tuple[dict, object]:
     """One synthetic observation + estimate + evaluation. -> (metrics, result)"""
     scene = builtin_scene(scene_name)
     camera, _ = sample_camera(motion, np.random.default_rng(seed), scene)
     kp = synthesize(motion, camera, scene, seed=seed).keypoints.ep12()
-    res = estimate_sequence(kp, camera, scene, motion.body, fps=motion.fps, config=EstimatorConfig(physics=physics))
+    config = replace(base or EstimatorConfig(), physics=physics)
+    res = estimate_sequence(kp, camera, scene, motion.body, fps=motion.fps, config=config)
     m = evaluate(res.joints, motion.joints(), fps=motion.fps, body=motion.body, pred_pose=res.pose, scene_sdf=scene,
                  failed=res.failed, residual_force=res.residual_force if physics else None)
     m["FPS"] = res.fps
@@ -79,7 +84,7 @@ def speed() -> dict:
     return out
 
 
-def accuracy(seeds: int, scenes: tuple[str, ...]) -> dict:
+def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig) -> dict:
     """Mean metrics over the walking clips x seeds, physics vs kinematic baseline."""
     if not SHARED.is_dir():
         raise SystemExit(f"accuracy needs the shared mocap clips in {SHARED}")
@@ -95,7 +100,7 @@ def accuracy(seeds: int, scenes: tuple[str, ...]) -> dict:
             if key not in motions:
                 motions[key] = place_in_scene(retarget_file(SHARED / f"{clip}.bvh"), builtin_scene(scene_name))
             for physics, name in ((True, "embodied (physics)"), (False, "kinematic baseline")):
-                m, _ = run(motions[key], scene_name, seed, physics)
+                m, _ = run(motions[key], scene_name, seed, physics, base)
                 rows[name].append(m)
                 per_clip.append({"clip": clip, "seed": seed, "scene": scene_name, "method": name,
                                  **{k: m[k] for k in (*COLUMNS, "init_error_m")}})
@@ -114,15 +119,22 @@ def main() -> None:
     parser.add_argument("--accuracy", action="store_true")
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--scenes", default="office,living_room,library", help="comma-separated built-in scenes")
+    parser.add_argument("--smoothing", type=float, default=PolicyConfig().smoothing,
+                        help="model-based policy smoothing of the MPG increment")
+    parser.add_argument("--max-force", type=float, default=ControllerConfig().max_force,
+                        help="bound of the residual root force (fraction of body weight)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
+    base = EstimatorConfig(policy=PolicyConfig(smoothing=args.smoothing),
+                           controller=replace(ControllerConfig(), max_force=args.max_force))
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}
     if args.speed:
         figures["speed"] = speed()
     if args.accuracy:
-        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")))
+        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base)
+        figures["accuracy"]["config"] = base.to_dict()
     if args.json:
         write_json(args.json, figures)
 
