@@ -33,6 +33,7 @@ from embodied_pose.metrics import evaluate, format_table
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import place_in_scene
 from embodied_pose.motion.retarget import retarget_file
+from embodied_pose.mpg import MPGConfig
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
 from embodied_pose.scene import builtin_scene
@@ -123,9 +124,11 @@ def main() -> None:
                         help="model-based policy smoothing of the MPG increment")
     parser.add_argument("--max-force", type=float, default=ControllerConfig().max_force,
                         help="bound of the residual root force (fraction of body weight)")
+    parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
+                        help="MPG stance-ankle anchor (m per px; 0 = off)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    base = EstimatorConfig(policy=PolicyConfig(smoothing=args.smoothing),
+    base = EstimatorConfig(mpg=MPGConfig(stance_sigma=args.stance_sigma), policy=PolicyConfig(smoothing=args.smoothing),
                            controller=replace(ControllerConfig(), max_force=args.max_force))
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True

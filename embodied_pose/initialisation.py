@@ -93,13 +93,14 @@ def auto_initialise(
     # that folding limbs in depth cannot buy a wrong depth from detector noise
     base = mpg_config or MPGConfig()
     place = MultiStepProjectionGradient(
-        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.place_stay_weight,
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.place_stay_weight, stance_sigma=0.0,
                               unobserved_stay_weight=cfg.place_stay_weight, stay_weight_root=1e-6,
                               max_root_speed=1e4, translation_prior=1e-8, tolerance=1e-5),
         support_height=support_height,
     )
     refine = MultiStepProjectionGradient(
-        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stay_weight_root=1e-6,
+        body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stance_sigma=0.0,
+                              stay_weight_root=1e-6,
                               max_root_speed=cfg.refine_shift * fps, translation_prior=1e-8, tolerance=1e-5),
         support_height=support_height,
     )

@@ -62,6 +62,8 @@ class MPGConfig:
     translation_stay_weight: float = 1e-6  # per m^2 in the descent step (the least squares re-solves it)
     cue_weight: float = 1e-2
     floor_sigma: float = 0.02  # m: a lowest-ankle height error of floor_sigma costs as much as 1 px
+    stance_sigma: float = 0.05  # m: a stance-ankle slide of stance_sigma costs as much as 1 px (0: off)
+    stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
     min_step_size: float = 1.0 / 64
     tolerance: float = 1e-3  # stop early when a step lowers the loss by less than this fraction
 
@@ -93,6 +95,7 @@ def _normalised_observations(camera: Camera, observed_px: np.ndarray) -> np.ndar
 def solve_root_translation(
     camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
     prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
+    xy_row: tuple[np.ndarray, float] | None = None,
 ) -> np.ndarray:
     """Root translation t that best explains the observations, the rotations held fixed.
 
@@ -100,7 +103,8 @@ def solve_root_translation(
     observation (a, b) = (x1 / x3, x2 / x3) gives two linear equations (R1 - a R3)(t + y_k) + t1 - a t3 = 0
     (and the same with b, R2, t2). Rows are weighted by sqrt(w_k) / depth_k so the residual is close
     to the geometric one; a small prior_weight ties t to `prior`; height_row = (z_target, scale) adds
-    the row scale * (t_z - z_target) (e.g. the lowest ankle standing on its support).
+    the row scale * (t_z - z_target) (e.g. the lowest ankle standing on its support); xy_row = (xy_target (2,),
+    scale) the rows scale * (t_xy - xy_target) (e.g. the stance ankle staying where it stood).
     keypoints_rel (K, 3) = keypoints minus the current translation; normalised (K, 2); weights (K,);
     prior (3,) -> t (3,)
     """
@@ -118,6 +122,10 @@ def solve_root_translation(
         z_target, k = height_row
         rows.append(np.array([[0.0, 0.0, k]]))
         rhs.append(np.array([k * z_target]))
+    if xy_row is not None:
+        xy_target, k = xy_row
+        rows.append(np.array([[k, 0.0, 0.0], [0.0, k, 0.0]]))
+        rhs.append(k * np.asarray(xy_target, dtype=float))
     A = np.concatenate(rows)
     b = np.concatenate(rhs)
     H = A.T @ A + prior_weight * np.eye(3)
@@ -148,11 +156,11 @@ class MultiStepProjectionGradient:
         self._focal = float(camera.K[0, 0])
 
     def _loss(self, px: np.ndarray, obs: np.ndarray, w: np.ndarray, q: np.ndarray, q0: np.ndarray,
-              cue: np.ndarray | None, floor_residual: float) -> float:
+              cue: np.ndarray | None, prior_residual_px: np.ndarray) -> float:
         r = np.linalg.norm(px - obs, axis=-1)
         huber = self.config.huber_px
         rho = np.where(r <= huber, r * r, 2 * huber * r - huber * huber)
-        loss = float(np.sum(w * rho) + floor_residual**2) / self._focal**2
+        loss = float(np.sum(w * rho) + np.sum(prior_residual_px**2)) / self._focal**2
         loss += float(np.sum(self._stay * (q - q0) ** 2) + np.sum(self._neutral * q**2))
         if cue is not None:
             loss += self.config.cue_weight * float(np.sum((q[3:6] - cue) ** 2))
@@ -181,20 +189,30 @@ class MultiStepProjectionGradient:
 
         floor_scale = 1.0 / (cfg.floor_sigma * self._focal)
 
-        support: list[np.ndarray] = []  # support height under each ankle, looked up once per frame
+        stance_scale = 1.0 / (max(cfg.stance_sigma, 1e-9) * self._focal)
+        # per frame, from the start pose: support height under each ankle, and the stance ankle (the lower
+        # one, standing within stance_height of its support) with its horizontal position as an anchor
+        frame_info: dict = {}
 
         def evaluate(q: np.ndarray, solve_translation: bool):
             kp, J = keypoints_jacobian(self.body, q)
-            if not support:
-                support.append(np.asarray(self.support_height(kp[_ANKLES]), dtype=float))
+            if not frame_info:
+                frame_info["support"] = np.asarray(self.support_height(kp[_ANKLES]), dtype=float)
+                low = int(np.argmin(kp[_ANKLES, 2]))
+                standing = kp[_ANKLES[low], 2] - frame_info["support"][low] - self._ankle_height < cfg.stance_height
+                frame_info["anchor"] = (_ANKLES[low], kp[_ANKLES[low], :2].copy()) if standing else None
             lower = int(np.argmin(kp[_ANKLES, 2]))
             ankle = _ANKLES[lower]
-            ankle_target = float(support[0][lower]) + self._ankle_height
+            ankle_target = float(frame_info["support"][lower]) + self._ankle_height
+            anchor = frame_info["anchor"] if cfg.stance_sigma > 0 else None
             if solve_translation:
                 rel = kp[visible] - q[:3]
                 z_target = ankle_target - (kp[ankle, 2] - q[2])
+                xy_row = None
+                if anchor is not None:
+                    xy_row = (anchor[1] - (kp[anchor[0], :2] - q[:2]), stance_scale)
                 t = solve_root_translation(self.camera, rel, normalised, w, q0[:3], cfg.translation_prior,
-                                           height_row=(z_target, floor_scale))
+                                           height_row=(z_target, floor_scale), xy_row=xy_row)
                 step = t - q0[:3]
                 norm = np.linalg.norm(step)
                 if norm > cap:
@@ -203,10 +221,15 @@ class MultiStepProjectionGradient:
                 q = q.copy()
                 q[:3] = t
             px, Jp = self.camera.project_jacobian(kp[visible])
-            floor = (kp[ankle, 2] - ankle_target) / cfg.floor_sigma  # in "pixels"
-            loss = self._loss(px, obs, w, q, q0, root_orientation_cue, floor)
-            floor_row = J[ankle, 2, :] * floor_scale, floor / self._focal
-            return q, px, J[visible], Jp, loss, floor_row
+            # prior residuals in "pixels": lower ankle on its support, stance ankle where it stood
+            res = [(kp[ankle, 2] - ankle_target) / cfg.floor_sigma]
+            rows = [J[ankle, 2, :] * floor_scale]
+            if anchor is not None:
+                res.extend((kp[anchor[0], :2] - anchor[1]) / cfg.stance_sigma)
+                rows.extend(J[anchor[0], :2, :] * stance_scale)
+            res_px = np.asarray(res)
+            loss = self._loss(px, obs, w, q, q0, root_orientation_cue, res_px)
+            return q, px, J[visible], Jp, loss, (np.asarray(rows), res_px / self._focal)
 
         q, px, J, Jp, loss, floor_row = evaluate(q0, solve_translation=True)
         loss_start = loss
@@ -220,7 +243,7 @@ class MultiStepProjectionGradient:
             irls = w * np.where(r <= cfg.huber_px, 1.0, cfg.huber_px / np.maximum(r, 1e-9)) / self._focal**2
             Jpix = np.einsum("kcd,kdp->kcp", Jp, J)  # (K, 2, 75)
             sw = np.sqrt(irls)[:, None, None]
-            Jw = np.vstack([(Jpix * sw).reshape(-1, POSE_DIM), floor_row[0][None]])
+            Jw = np.vstack([(Jpix * sw).reshape(-1, POSE_DIM), floor_row[0]])
             rw = np.append(((px - obs) * sw[:, :, 0]).reshape(-1), floor_row[1])
             diag = self._stay + self._neutral + cfg.damping
             H = Jw.T @ Jw + np.diag(diag)

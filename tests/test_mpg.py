@@ -102,3 +102,23 @@ def test_bad_keypoint_shape():
     camera = Camera.look_at([0, -4, 1.5], [0, 0, 1], 60, 640, 480)
     with pytest.raises(ValueError, match=r"\(12, 3\)"):
         MultiStepProjectionGradient(body, camera).increment(np.zeros(75), np.zeros((17, 3)), 30.0)
+
+
+def test_stance_ankle_stays_where_it_stood_when_depth_is_ambiguous():
+    """Observations of the same standing body slid 10 cm along the camera ray differ by a few pixels only:
+    the stance anchor makes the standing ankle follow the slide less than the reprojection alone would."""
+    body = Body(1.75)
+    camera = Camera.look_at([0.0, -6.0, 1.0], [0.0, 0.0, 1.0], 50.0, 1280, 720)
+    pose = np.zeros(75)
+    pose[:3] = [0.0, 0.0, body.offsets[0, 2]]
+    slid = pose.copy()
+    slid[1] += 0.10  # away from the camera
+    obs = _observe(camera, body, slid)
+    moved = {}
+    for sigma in (0.0, 0.05):
+        res = MultiStepProjectionGradient(body, camera, MPGConfig(stance_sigma=sigma)).increment(pose, obs, 30.0)
+        ankles0 = keypoint_positions(body, pose)[[10, 11], :2]
+        ankles = keypoint_positions(body, res.pose)[[10, 11], :2]
+        moved[sigma] = np.linalg.norm(ankles - ankles0, axis=1).min()
+    assert moved[0.0] > 0.05  # without the anchor the ankle follows most of the slide
+    assert moved[0.05] < 0.9 * moved[0.0]
