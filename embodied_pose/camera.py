@@ -510,6 +510,14 @@ class Camera:
         y = np.where(bad, np.nan, y)
         return x, y
 
+    def normalized_coordinates(self, pixels: ArrayLike) -> FloatArray:
+        """Undistorted normalised image coordinates (x_cam / z, y_cam / z) of pixels.
+
+        pixels: (..., 2) -> (..., 2); NaN where the distortion cannot be inverted (see `rays`).
+        """
+        x, y = self._undistorted_normalized(pixels)
+        return np.stack([x, y], axis=-1)
+
     def undistort_pixels(self, pixels: ArrayLike) -> FloatArray:
         """Remove lens distortion: the pixels an ideal pinhole camera with the same K would see.
 

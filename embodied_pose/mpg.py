@@ -83,15 +83,6 @@ class MPGResult:
     reprojection_px: float = field(default=float("nan"))
 
 
-def _normalised_observations(camera: Camera, observed_px: np.ndarray) -> np.ndarray:
-    """Undistorted normalised image coordinates (x/z, y/z) of pixels. (K, 2) -> (K, 2)"""
-    und = camera.undistort_pixels(observed_px)
-    Kinv = np.linalg.inv(camera.K)
-    h = np.concatenate([und, np.ones(und.shape[:-1] + (1,))], axis=-1)
-    n = h @ Kinv.T
-    return n[..., :2] / n[..., 2:3]
-
-
 def solve_root_translation(
     camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
     prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
@@ -184,7 +175,7 @@ class MultiStepProjectionGradient:
             return MPGResult(np.zeros(POSE_DIM), q_state, float("nan"), float("nan"), n_vis, 0, True)
         obs = kp_obs[visible, :2]
         w = kp_obs[visible, 2]
-        normalised = _normalised_observations(self.camera, obs)
+        normalised = self.camera.normalized_coordinates(obs)
         cap = cfg.max_root_speed / fps
 
         floor_scale = 1.0 / (cfg.floor_sigma * self._focal)

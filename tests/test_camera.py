@@ -606,3 +606,11 @@ def test_undecodable_file_and_fisheye(tmp_path: Path) -> None:
 def test_save_unknown_suffix(tmp_path: Path) -> None:
     with pytest.raises(CameraError, match="unknown camera file suffix"):
         save_camera(_simple_camera(), tmp_path / "cam.txt")
+
+
+def test_normalized_coordinates_invert_projection_with_distortion():
+    cam = Camera.look_at([0.5, -3.0, 1.4], [0.0, 0.0, 1.0], 60.0, 1280, 720, dist=[-0.05, 0.01, 0.001, -0.001, 0.0])
+    pts = np.array([[0.1, 0.2, 1.0], [-0.4, 0.1, 0.3], [0.3, -0.2, 1.7]])
+    px, _ = cam.project(pts)
+    x_cam = cam.to_camera(pts)
+    np.testing.assert_allclose(cam.normalized_coordinates(px), x_cam[:, :2] / x_cam[:, 2:], atol=1e-9)

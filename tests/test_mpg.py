@@ -31,8 +31,7 @@ def test_root_translation_least_squares_is_exact_for_noise_free_points(setup):
     body, camera, pose = setup
     kp = keypoint_positions(body, pose)
     px, _ = camera.project(kp)
-    und = camera.undistort_pixels(px)
-    n = (np.c_[und, np.ones(12)] @ np.linalg.inv(camera.K).T)[:, :2]
+    n = camera.normalized_coordinates(px)
     t = solve_root_translation(camera, kp - pose[:3], n, np.ones(12), pose[:3] + [0.5, -0.3, 0.2], 1e-12)
     np.testing.assert_allclose(t, pose[:3], atol=1e-6)
 
