@@ -30,7 +30,7 @@ from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.occupancy import occupancy_grid
 from embodied_pose.scene.primitives import Scene
-from embodied_pose.scene.sdf import compile_scene, scene_sdf
+from embodied_pose.scene.sdf import CompiledScene, compile_scene, scene_sdf
 
 STAGES = ("mpg", "occupancy", "policy", "control", "frame")
 
@@ -80,10 +80,9 @@ class FrameResult:
     timings_ms: dict[str, float]
 
 
-def _support_height(scene: Scene) -> Callable[[np.ndarray], np.ndarray]:
+def _support_height(compiled: CompiledScene) -> Callable[[np.ndarray], np.ndarray]:
     """Height of the surface under a point: z - sdf(point), clipped to [0, z] (floor z = 0 included).
     Exact above horizontal faces (a foot over a step or the floor)."""
-    compiled = compile_scene(scene)
 
     def support(points: np.ndarray) -> np.ndarray:
         p = np.asarray(points, dtype=float)
@@ -104,10 +103,10 @@ class Estimator:
         self.camera, self.scene, self.body = camera, scene, body
         self.config = cfg = config or EstimatorConfig()
         self.fps = float(fps)
-        self.support = _support_height(scene)
+        self.compiled_scene = compile_scene(scene)
+        self.support = _support_height(self.compiled_scene)
         self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support)
         self.policy = ModelBasedPolicy(cfg.policy)
-        self.compiled_scene = compile_scene(scene)
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
         self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None

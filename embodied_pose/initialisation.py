@@ -110,19 +110,12 @@ def auto_initialise(
         placed = place.increment(neutral_pose(body, heading), kp[frame], fps)
         candidates.append(refine.increment(placed.pose, kp[frame], fps))
     losses = np.array([c.loss_end for c in candidates])
+    clearances = np.array([scene_clearance(Motion(c.pose[None], fps, body), scene) if scene is not None
+                           else np.inf for c in candidates])
     order = np.argsort(losses)
-    best = None
-    for i in order:
-        pose = candidates[i].pose
-        clear = scene_clearance(Motion(pose[None], fps, body), scene) if scene is not None else float("inf")
-        if clear >= cfg.clearance:
-            best = (i, clear)
-            break
-    if best is None:
-        i = int(order[0])
-        best = (i, scene_clearance(Motion(candidates[i].pose[None], fps, body), scene) if scene else np.inf)
-    i, clear = best
+    clear = order[clearances[order] >= cfg.clearance]  # the best fit that stays out of the furniture
+    i = int(clear[0] if len(clear) else order[0])
     c = candidates[i]
     return InitResult(pose=c.pose, frame=frame, loss=float(c.loss_end), reprojection_px=c.reprojection_px,
                       heading=float(heading_angle(axis_angle_to_matrix(c.pose[3:6]))), losses=losses,
-                      clearance=float(clear))
+                      clearance=float(clearances[i]))
