@@ -74,6 +74,7 @@ import mujoco
 import numpy as np
 
 from .builtin import BUILTIN_SCENES, builtin_scene
+from .mujoco_scene import parse_mujoco_document
 from .primitives import (
     Box,
     Capsule,
@@ -298,12 +299,7 @@ def _geom_to_primitive(model: mujoco.MjModel, data: mujoco.MjData, g: int, sourc
 
 def _prepare_mjcf(xml: str, source: str, base_dir: Path | None) -> tuple[str, str | None]:
     """Strip keyframes and anchor relative asset directories; returns (xml, model name)."""
-    try:
-        root = ET.fromstring(xml)
-    except ET.ParseError as exc:
-        raise SceneError(f"{source}: not valid XML: {exc}") from None
-    if root.tag != "mujoco":
-        raise SceneError(f"{source}: expected a <mujoco> document, got <{root.tag}>")
+    root = parse_mujoco_document(xml, source)
     for keyframe in root.findall("keyframe"):
         root.remove(keyframe)
     if base_dir is not None:

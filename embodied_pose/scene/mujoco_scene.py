@@ -108,13 +108,14 @@ def scene_to_mjcf(scene: Scene) -> str:
     return ET.tostring(element, encoding="unicode")
 
 
-def _parse_humanoid(humanoid_xml: str) -> ET.Element:
+def parse_mujoco_document(xml: str, source: str) -> ET.Element:
+    """Parse an MJCF document; SceneError naming `source` when it is not XML or not <mujoco>."""
     try:
-        root = ET.fromstring(humanoid_xml)
+        root = ET.fromstring(xml)
     except ET.ParseError as exc:
-        raise SceneError(f"humanoid_xml: not valid XML: {exc}") from None
+        raise SceneError(f"{source}: not valid XML: {exc}") from None
     if root.tag != "mujoco":
-        raise SceneError(f"humanoid_xml: expected a <mujoco> document, got <{root.tag}>")
+        raise SceneError(f"{source}: expected a <mujoco> document, got <{root.tag}>")
     return root
 
 
@@ -129,7 +130,7 @@ def assemble_model_xml(scene: Scene, humanoid_xml: str | None = None) -> str:
     Returns:
         MJCF text, loadable with ``mujoco.MjModel.from_xml_string``.
     """
-    human = _parse_humanoid(humanoid_xml) if humanoid_xml is not None else None
+    human = parse_mujoco_document(humanoid_xml, "humanoid_xml") if humanoid_xml is not None else None
     root = ET.Element("mujoco", model=f"embodied_pose_{scene.name or 'scene'}")
     compiler = ET.SubElement(root, "compiler")
     size = ET.Element("size")
