@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Creates .venv in the repository root (once) and installs the package with its test tools.
+# Creates .venv in the repository root (once) and installs the package with its test tools and the video extra.
 # Re-running is cheap: the install is skipped while pyproject.toml is unchanged.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -12,6 +12,6 @@ stamp=".venv/.embodied-pose-installed"
 want="$(sha256sum pyproject.toml | cut -d' ' -f1)"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install --quiet --upgrade pip
-  .venv/bin/python -m pip install --quiet -e ".[dev]"
+  .venv/bin/python -m pip install --quiet -e ".[dev,video]"
   echo "$want" > "$stamp"
 fi
