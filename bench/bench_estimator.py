@@ -28,6 +28,7 @@ from embodied_pose.body import joint_positions
 from embodied_pose.control.controller import ControllerConfig
 from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+from embodied_pose.heading_cue import HeadingCueConfig
 from embodied_pose.json_output import write_json
 from embodied_pose.metrics import evaluate, format_table
 from embodied_pose.motion.motion import Motion
@@ -126,10 +127,17 @@ def main() -> None:
                         help="bound of the residual root force (fraction of body weight)")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
                         help="MPG stance-ankle anchor (m per px; 0 = off)")
+    parser.add_argument("--posture", type=float, default=MPGConfig().posture_weight,
+                        help="MPG pull of the observed joints towards the neutral standing pose (per rad^2)")
+    parser.add_argument("--upright-sigma", type=float, default=MPGConfig().upright_sigma,
+                        help="MPG pelvis-upright prior (rad per px; 0 = off)")
+    parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    base = EstimatorConfig(mpg=MPGConfig(stance_sigma=args.stance_sigma), policy=PolicyConfig(smoothing=args.smoothing),
-                           controller=replace(ControllerConfig(), max_force=args.max_force))
+    mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma)
+    base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing),
+                           controller=replace(ControllerConfig(), max_force=args.max_force),
+                           heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue))
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}

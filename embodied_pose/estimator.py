@@ -24,6 +24,7 @@ from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.simulation import Simulation
+from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
@@ -47,6 +48,7 @@ class EstimatorConfig:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
+    heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
     physics: bool = True
     occupancy: bool = True
     balance_threshold: float = 0.3
@@ -107,6 +109,7 @@ class Estimator:
         self.support = _support_height(self.compiled_scene)
         self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support)
         self.policy = ModelBasedPolicy(cfg.policy)
+        self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
         self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None
@@ -137,6 +140,7 @@ class Estimator:
             raise EstimatorError(f"initial pose must be (75,), got {pose.shape}")
         self.check_in_front(pose)
         self.policy.reset()
+        self.heading_cue.reset(pose[:2])
         if self.sim is not None:
             self.sim.reset(pose)
             self.controller.reset()
@@ -156,7 +160,10 @@ class Estimator:
         q = self._state
         a = self.config.target_continuity
         prediction = None if a == 0.0 else (1.0 - a) * q + a * self._previous_target
-        mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction)
+        start = q if prediction is None else prediction
+        cue, cue_confidence = self.heading_cue.cue(start[3:6])
+        mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,
+                                 cue_confidence=cue_confidence)
         t1 = time.perf_counter()
         occ = None
         if self.config.occupancy:
@@ -185,6 +192,7 @@ class Estimator:
         t4 = time.perf_counter()
         self._state = pose
         self._previous_target = target
+        self.heading_cue.push(pose[:2])
         timings = {"mpg": (t1 - t0) * 1e3, "occupancy": (t2 - t1) * 1e3, "policy": (t3 - t2) * 1e3,
                    "control": (t4 - t3) * 1e3, "frame": (t4 - t0) * 1e3}
         return self._frame(pose, target, joints, failed, mpg.coasted, force, mpg.visible, mpg.reprojection_px,

@@ -17,14 +17,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
-from embodied_pose.body.skeleton import POSE_DIM, Body
+from embodied_pose.body.skeleton import Body, neutral_pose
 from embodied_pose.camera import Camera
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import scene_clearance
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.scene.primitives import Scene
-
-ARM_HANG = np.deg2rad(80.0)  # shoulder rotation about x that lowers the T-pose arms to the sides
 
 
 class InitialisationError(ValueError):
@@ -57,17 +55,6 @@ class InitResult:
     heading: float
     losses: np.ndarray
     clearance: float
-
-
-def neutral_pose(body: Body, heading: float = 0.0) -> np.ndarray:
-    """Standing pose with the arms hanging, facing `heading` (rad about z), pelvis above the origin.
-    -> (75,)"""
-    pose = np.zeros(POSE_DIM)
-    pose[2] = body.offsets[0, 2]
-    pose[5] = heading
-    pose[6 + 3 * (16 - 1)] = -ARM_HANG  # L_shoulder about x
-    pose[6 + 3 * (17 - 1)] = ARM_HANG  # R_shoulder about x
-    return pose
 
 
 def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: float = 0.1) -> int:

@@ -4,8 +4,10 @@ From the current (simulated) pose q_t, K damped Gauss-Newton descent steps on
 
     L(q) = sum_k w_k rho(||pi(kp_k(q)) - u_k||) / f^2                       (reprojection, pixels / focal)
          + sum_d lambda_d (q_d - q_t,d)^2                                    (stay near the current state)
-         + sum_d nu_d q_d^2                                                  (unobserved joints drift to rest)
-         + mu ||r_root(q) - r_cue||^2   (optional learned root-orientation cue)
+         + sum_d nu_d (q_d - q_rest,d)^2                   (joints drift to the neutral standing pose, arms down)
+         + (|u_xy(q)| / sigma_up)^2 / f^2                                   (pelvis up axis u near vertical)
+         + floor / stance-ankle rows                                         (see MPGConfig)
+         + mu ||r_root(q) - r_cue||^2   (optional root-orientation cue: learned, or the travel direction)
 
 over all 75 dofs, using the analytic keypoint Jacobian (body.kinematics) chained with the
 camera's projection Jacobian. The step size is adapted: it starts at 1, is halved while the loss
@@ -26,7 +28,8 @@ import numpy as np
 
 from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE
 from embodied_pose.body.kinematics import check_pose, keypoints_jacobian
-from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask
+from embodied_pose.body.rotations import axis_angle_to_matrix, left_jacobian, skew
+from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask, neutral_pose
 from embodied_pose.camera import Camera
 
 _ANKLES = np.array([10, 11])  # R_ankle, L_ankle in the 12 keypoints
@@ -53,7 +56,8 @@ class MPGConfig:
     huber_px: float = 15.0
     stay_weight: float = 2e-3  # lambda for observed joint dofs (per rad^2, relative to a (1 px / f)^2 residual)
     stay_weight_root: float = 1e-3
-    neutral_weight: float = 1e-2  # nu: pulls joints no keypoint observes towards the rest pose
+    neutral_weight: float = 1e-2  # nu: pulls joints no keypoint observes towards the neutral standing pose
+    posture_weight: float = 1e-3  # the same pull on the observed joints (depth ambiguities resolve towards standing)
     unobserved_stay_weight: float = 1e-2
     damping: float = 1e-6  # Levenberg-Marquardt diagonal
     max_rotation_step: float = 0.5  # rad, largest change of one dof in one descent step
@@ -64,6 +68,7 @@ class MPGConfig:
     floor_sigma: float = 0.02  # m: a lowest-ankle height error of floor_sigma costs as much as 1 px
     stance_sigma: float = 0.05  # m: a stance-ankle slide of stance_sigma costs as much as 1 px (0: off)
     stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
+    upright_sigma: float = 0.1  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
     min_step_size: float = 1.0 / 64
     tolerance: float = 1e-3  # stop early when a step lowers the loss by less than this fraction
 
@@ -139,31 +144,35 @@ class MultiStepProjectionGradient:
         dof_joint = np.repeat(np.arange(NUM_JOINTS), 3)  # rotation dof d (0..71) -> joint
         stay = np.where(unobs[dof_joint], cfg.unobserved_stay_weight, cfg.stay_weight)
         stay[:3] = cfg.stay_weight_root
-        neutral = np.where(unobs[dof_joint], cfg.neutral_weight, 0.0)
+        neutral = np.where(unobs[dof_joint], cfg.neutral_weight, cfg.posture_weight)
         neutral[:3] = 0.0
         # per pose dof (75): translation first (metres), then rotations (radians)
         self._stay = np.concatenate([np.full(3, cfg.translation_stay_weight), stay])
         self._neutral = np.concatenate([np.zeros(3), neutral])
+        self._rest = neutral_pose(body)  # only its joint rotations are used (the root dofs carry no weight)
         self._focal = float(camera.K[0, 0])
 
     def _loss(self, px: np.ndarray, obs: np.ndarray, w: np.ndarray, q: np.ndarray, q0: np.ndarray,
-              cue: np.ndarray | None, prior_residual_px: np.ndarray) -> float:
+              cue: np.ndarray | None, cue_weight: float, prior_residual_px: np.ndarray) -> float:
         r = np.linalg.norm(px - obs, axis=-1)
         huber = self.config.huber_px
         rho = np.where(r <= huber, r * r, 2 * huber * r - huber * huber)
         loss = float(np.sum(w * rho) + np.sum(prior_residual_px**2)) / self._focal**2
-        loss += float(np.sum(self._stay * (q - q0) ** 2) + np.sum(self._neutral * q**2))
+        loss += float(np.sum(self._stay * (q - q0) ** 2) + np.sum(self._neutral * (q - self._rest) ** 2))
         if cue is not None:
-            loss += self.config.cue_weight * float(np.sum((q[3:6] - cue) ** 2))
+            loss += cue_weight * float(np.sum((q[3:6] - cue) ** 2))
         return loss
 
     def increment(self, pose: np.ndarray, keypoints: np.ndarray, fps: float,
-                  root_orientation_cue: np.ndarray | None = None, prediction: np.ndarray | None = None) -> MPGResult:
+                  root_orientation_cue: np.ndarray | None = None, prediction: np.ndarray | None = None,
+                  cue_confidence: float = 1.0) -> MPGResult:
         """pose (75) current state q_t; keypoints (12, 3) observed (x, y, confidence) of frame t+1;
-        root_orientation_cue (3,) optional axis-angle of the root from a learned model; prediction (75)
+        root_orientation_cue (3,) optional axis-angle of the root (a learned model's or the travel-direction
+        cue of embodied_pose.heading_cue), weighted by cue_weight * cue_confidence; prediction (75)
         optional guess of q_{t+1} (e.g. constant velocity) that the descent starts from and the stay
         prior is centred on (default q_t). phi is always relative to q_t. -> MPGResult"""
         cfg = self.config
+        cue_weight = cfg.cue_weight * float(cue_confidence)
         q_state = check_pose(pose, "MPG pose").copy()
         q0 = q_state if prediction is None else check_pose(prediction, "MPG prediction").copy()
         kp_obs = np.asarray(keypoints, dtype=float)
@@ -181,6 +190,7 @@ class MultiStepProjectionGradient:
         floor_scale = 1.0 / (cfg.floor_sigma * self._focal)
 
         stance_scale = 1.0 / (max(cfg.stance_sigma, 1e-9) * self._focal)
+        upright_scale = 1.0 / (max(cfg.upright_sigma, 1e-9) * self._focal)
         # per frame, from the start pose: support height under each ankle, and the stance ankle (the lower
         # one, standing within stance_height of its support) with its horizontal position as an anchor
         frame_info: dict = {}
@@ -218,8 +228,15 @@ class MultiStepProjectionGradient:
             if anchor is not None:
                 res.extend((kp[anchor[0], :2] - anchor[1]) / cfg.stance_sigma)
                 rows.extend(J[anchor[0], :2, :] * stance_scale)
+            if cfg.upright_sigma > 0:
+                # the pelvis up axis u = R e_z leans by (u_x, u_y); du = -skew(u) J_l(r) dr
+                up = axis_angle_to_matrix(q[3:6])[:, 2]
+                d_up = np.zeros((2, POSE_DIM))
+                d_up[:, 3:6] = (-skew(up) @ left_jacobian(q[3:6]))[:2] * upright_scale
+                res.extend(up[:2] / cfg.upright_sigma)
+                rows.extend(d_up)
             res_px = np.asarray(res)
-            loss = self._loss(px, obs, w, q, q0, root_orientation_cue, res_px)
+            loss = self._loss(px, obs, w, q, q0, root_orientation_cue, cue_weight, res_px)
             return q, px, J[visible], Jp, loss, (np.asarray(rows), res_px / self._focal)
 
         q, px, J, Jp, loss, floor_row = evaluate(q0, solve_translation=True)
@@ -238,10 +255,10 @@ class MultiStepProjectionGradient:
             rw = np.append(((px - obs) * sw[:, :, 0]).reshape(-1), floor_row[1])
             diag = self._stay + self._neutral + cfg.damping
             H = Jw.T @ Jw + np.diag(diag)
-            g = Jw.T @ rw + self._stay * (q - q0) + self._neutral * q
+            g = Jw.T @ rw + self._stay * (q - q0) + self._neutral * (q - self._rest)
             if root_orientation_cue is not None:
-                H[3:6, 3:6] += cfg.cue_weight * np.eye(3)
-                g[3:6] += cfg.cue_weight * (q[3:6] - root_orientation_cue)
+                H[3:6, 3:6] += cue_weight * np.eye(3)
+                g[3:6] += cue_weight * (q[3:6] - root_orientation_cue)
             delta = -np.linalg.solve(H, g)
             biggest = np.max(np.abs(delta[3:]))
             if biggest > cfg.max_rotation_step:

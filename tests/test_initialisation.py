@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from embodied_pose.body import joint_positions
+from embodied_pose.body.skeleton import neutral_pose
 from embodied_pose.demo import demo_clip_path
-from embodied_pose.initialisation import InitialisationError, auto_initialise, first_usable_frame, neutral_pose
+from embodied_pose.initialisation import InitialisationError, auto_initialise, first_usable_frame
 from embodied_pose.motion.retarget import retarget_file
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 

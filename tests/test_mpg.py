@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from embodied_pose.body import Body, joint_positions, keypoint_positions
+from embodied_pose.body.rotations import axis_angle_to_matrix
 from embodied_pose.camera import Camera
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient, solve_root_translation, unobserved_joints
 
@@ -42,7 +43,8 @@ def test_mpg_moves_towards_the_next_frame_and_reduces_the_reprojection_error(set
     nxt[0] += 0.04  # walking 1.2 m/s at 30 fps
     nxt[6 + 3 * 3 + 1] += 0.1  # bend the left knee a little more
     obs = _observe(camera, body, nxt)
-    mpg = MultiStepProjectionGradient(body, camera)
+    # the descent itself: the posture and upright priors (tested below) would pull this random pose elsewhere
+    mpg = MultiStepProjectionGradient(body, camera, MPGConfig(posture_weight=0.0, upright_sigma=0.0))
     res = mpg.increment(pose, obs, 30.0)
     assert not res.coasted and res.visible == 12 and res.accepted_steps >= 1
     assert res.loss_end < 0.5 * res.loss_start
@@ -115,9 +117,44 @@ def test_stance_ankle_stays_where_it_stood_when_depth_is_ambiguous():
     obs = _observe(camera, body, slid)
     moved = {}
     for sigma in (0.0, 0.05):
-        res = MultiStepProjectionGradient(body, camera, MPGConfig(stance_sigma=sigma)).increment(pose, obs, 30.0)
+        cfg = MPGConfig(stance_sigma=sigma, posture_weight=0.0, upright_sigma=0.0)
+        res = MultiStepProjectionGradient(body, camera, cfg).increment(pose, obs, 30.0)
         ankles0 = keypoint_positions(body, pose)[[10, 11], :2]
         ankles = keypoint_positions(body, res.pose)[[10, 11], :2]
         moved[sigma] = np.linalg.norm(ankles - ankles0, axis=1).min()
     assert moved[0.0] > 0.05  # without the anchor the ankle follows most of the slide
     assert moved[0.05] < 0.9 * moved[0.0]
+
+
+def test_upright_prior_stands_a_tilted_pelvis_up_when_the_keypoints_allow_it(setup):
+    body, camera, pose = setup
+    upright = pose.copy()
+    upright[3:5] = 0.0  # heading only
+    tilted = upright.copy()
+    tilted[3] = 0.25  # 14 degrees of lean the 2D keypoints barely see
+    kp = _observe(camera, body, tilted)
+
+    def tilt_after(sigma: float) -> float:
+        mpg = MultiStepProjectionGradient(body, camera, MPGConfig(steps=10, upright_sigma=sigma, stance_sigma=0.0,
+                                                                   posture_weight=0.0))
+        q = mpg.increment(tilted, kp, 30.0).pose
+        return float(np.arccos(axis_angle_to_matrix(q[3:6])[2, 2]))
+
+    assert tilt_after(0.0) == pytest.approx(0.25, abs=0.02)  # nothing moves an exact fit
+    assert tilt_after(0.02) < 0.2  # the prior trades a little reprojection for an upright pelvis
+
+
+def test_posture_prior_pulls_observed_joints_towards_the_neutral_standing_pose(setup):
+    from embodied_pose.body.skeleton import neutral_pose
+
+    body, camera, pose = setup
+    kp = _observe(camera, body, pose, conf=0.2)
+    rest = neutral_pose(body)
+
+    def distance_to_rest(weight: float) -> float:
+        mpg = MultiStepProjectionGradient(body, camera, MPGConfig(steps=10, posture_weight=weight, stance_sigma=0.0,
+                                                                   upright_sigma=0.0))
+        q = mpg.increment(pose, kp, 30.0).pose
+        return float(np.linalg.norm(q[6:] - rest[6:]))
+
+    assert distance_to_rest(0.05) < distance_to_rest(0.0) - 0.05

@@ -305,3 +305,17 @@ class Body:
             "hip_height": float(rest[1, 2]),
             "pelvis_height": float(rest[0, 2]),
         }
+
+
+ARM_HANG = np.deg2rad(80.0)  # shoulder rotation about x that lowers the T-pose arms to the sides
+
+
+def neutral_pose(body: Body, heading: float = 0.0) -> np.ndarray:
+    """Standing pose with the arms hanging, facing `heading` (rad about z), pelvis above the origin.
+    -> (75,)"""
+    pose = np.zeros(POSE_DIM)
+    pose[2] = body.offsets[0, 2]
+    pose[5] = heading
+    pose[6 + 3 * (16 - 1)] = -ARM_HANG  # L_shoulder about x
+    pose[6 + 3 * (17 - 1)] = ARM_HANG  # R_shoulder about x
+    return pose
