@@ -123,6 +123,8 @@ def main() -> None:
     parser.add_argument("--scenes", default="office,living_room,library", help="comma-separated built-in scenes")
     parser.add_argument("--smoothing", type=float, default=PolicyConfig().smoothing,
                         help="model-based policy smoothing of the MPG increment")
+    parser.add_argument("--root-smoothing", type=float, default=PolicyConfig().root_smoothing,
+                        help="model-based policy smoothing of the root translation increment")
     parser.add_argument("--max-force", type=float, default=ControllerConfig().max_force,
                         help="bound of the residual root force (fraction of body weight)")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
@@ -135,7 +137,7 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma)
-    base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing),
+    base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing),
                            controller=replace(ControllerConfig(), max_force=args.max_force),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue))
     if not (args.speed or args.accuracy):

@@ -203,7 +203,9 @@ def evaluate(
     return out
 
 
-def _format_value(name: str, value: Any) -> str:
+def format_metric_value(value: Any, unit: str) -> str:
+    """A metric as text: counts whole, fractions and body weights to 3 decimals, other values below 1
+    to 2 decimals, the rest to 1; NaN or None as "-"; non-numbers as str(). -> str"""
     if value is None:
         return "-"
     try:
@@ -212,7 +214,6 @@ def _format_value(name: str, value: Any) -> str:
         return str(value)
     if math.isnan(v):
         return "-"
-    unit = METRIC_UNITS.get(name, "")
     if unit == "count":
         return f"{v:.0f}"
     if unit in ("fraction", "body weight"):
@@ -220,6 +221,10 @@ def _format_value(name: str, value: Any) -> str:
     if v != 0.0 and abs(v) < 1.0:
         return f"{v:.2f}"
     return f"{v:.1f}"
+
+
+def _format_value(name: str, value: Any) -> str:
+    return format_metric_value(value, METRIC_UNITS.get(name, ""))
 
 
 def format_table(

@@ -29,13 +29,17 @@ class KinematicPolicy(Protocol):
 @dataclass(frozen=True)
 class PolicyConfig:
     """smoothing in [0, 1): weight of the previous increment in phi_s = s phi_s' + (1 - s) phi
-    (0 = no filtering, the target is exactly q_t + phi_t)."""
+    (0 = no filtering, the target is exactly q_t + phi_t); root_smoothing: the same for the root
+    translation alone (its depth is the noisiest part of a monocular increment; None = `smoothing`)."""
 
     smoothing: float = 0.0
+    root_smoothing: float | None = None
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.smoothing < 1.0:
-            raise ValueError(f"PolicyConfig.smoothing must be in [0, 1), got {self.smoothing}")
+        for name in ("smoothing", "root_smoothing"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 <= value < 1.0:
+                raise ValueError(f"PolicyConfig.{name} must be in [0, 1), got {value}")
 
 
 class ModelBasedPolicy:
@@ -51,6 +55,8 @@ class ModelBasedPolicy:
 
     def step(self, state: np.ndarray, phi: np.ndarray, occupancy: np.ndarray | None) -> np.ndarray:
         """state (75,), phi (75,), occupancy (unused) -> target pose (75,)"""
-        s = self.config.smoothing
+        s = np.full(POSE_DIM, self.config.smoothing)
+        if self.config.root_smoothing is not None:
+            s[:3] = self.config.root_smoothing
         self._phi = s * self._phi + (1.0 - s) * np.asarray(phi, dtype=float)
         return np.asarray(state, dtype=float) + self._phi

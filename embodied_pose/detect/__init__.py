@@ -1,0 +1,1 @@
+"""2D person detection on video frames (mediapipe BlazePose), person tracking and the detection cache."""

@@ -1,0 +1,1 @@
+"""Video frames in (files and image folders) and mp4 out."""

@@ -1,0 +1,90 @@
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from embodied_pose.camera import Camera, load_camera, save_camera
+from embodied_pose.observe.keypoint_file import KeypointSequence
+from embodied_pose.result import load_result
+from embodied_pose.run import RunError, RunOptions, camera_for_video, run_video, usable_frames
+
+SPORTS2D = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "video" / "sports2d_demo"
+HAVE_SPORTS2D = (SPORTS2D / "demo.mp4").is_file()
+
+
+def _keypoints(width: int = 640, height: int = 360, frames: int = 3) -> KeypointSequence:
+    kp = np.zeros((frames, 12, 3))
+    kp[..., 0], kp[..., 1], kp[..., 2] = width / 2, height / 2, 1.0
+    return KeypointSequence(kp, "ep12", 30.0, width, height)
+
+
+def test_usable_frames_need_six_keypoints():
+    kp = _keypoints().keypoints.copy()
+    kp[1, :7, :2] = np.nan
+    kp[2, :6, 2] = 0.05
+    assert usable_frames(kp).tolist() == [True, False, True]
+
+
+def test_camera_file_for_another_resolution_is_rescaled(tmp_path):
+    cam = Camera.look_at([4.0, 0.0, 1.5], [0.0, 0.0, 1.0], 60.0, 1280, 720)
+    save_camera(cam, tmp_path / "cam.json")
+    camera, figures, notes = camera_for_video(str(tmp_path / "cam.json"), _keypoints(640, 360), 1.75)
+    assert (camera.width, camera.height) == (640, 360)
+    np.testing.assert_allclose(camera.K[:2], cam.K[:2] * 0.5)
+    np.testing.assert_allclose(camera.R, cam.R)
+    assert figures["source"].endswith("cam.json") and "1280x720" in notes[0]
+    with pytest.raises(RunError, match="another aspect ratio"):
+        camera_for_video(str(tmp_path / "cam.json"), _keypoints(640, 640), 1.75)
+    with pytest.raises(RunError, match="no such file"):
+        camera_for_video(str(tmp_path / "missing.json"), _keypoints(), 1.75)
+
+
+def test_a_video_without_a_person_is_a_clear_error(tmp_path):
+    cv2 = pytest.importorskip("cv2")
+    folder = tmp_path / "empty_room"
+    folder.mkdir()
+    for i in range(4):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), np.full((240, 320, 3), 128, np.uint8))
+    with pytest.raises(RunError, match="a person was found in 0 of 4 frames"):
+        run_video(folder, tmp_path / "out", RunOptions(camera="auto", progress=False), echo=lambda s: None)
+
+
+@pytest.mark.skipif(not HAVE_SPORTS2D, reason="shared Sports2D video not present")
+def test_run_on_real_frames_writes_every_output(tmp_path):
+    """20 frames of the Sports2D clip (downscaled to half size; the calibration is rescaled), the walker
+    picked with --person: detections, camera, result, metrics, both videos, plots and the report."""
+    cv2 = pytest.importorskip("cv2")
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    cap = cv2.VideoCapture(str(SPORTS2D / "demo.mp4"))
+    i = 0
+    while i < 100:
+        ok, frame = cap.read()
+        assert ok
+        if i >= 80:
+            cv2.imwrite(str(folder / f"frame_{i:04d}.png"), cv2.resize(frame, (884, 497), interpolation=cv2.INTER_AREA))
+        i += 1
+    cap.release()
+    out = tmp_path / "out"
+    options = RunOptions(camera=str(SPORTS2D / "Calib_demo.toml"), person=(560.0, 374.0), progress=False)
+    summary = run_video(folder, out, options, echo=lambda s: None)
+    for name in ("keypoints.json", "camera.json", "result.npz", "metrics.json", "overlay.mp4", "scene.mp4",
+                 "report.html"):
+        assert (out / name).is_file(), name
+    assert len(list((out / "plots").glob("*.png"))) >= 5
+    assert summary.frames == 20 and summary.detected_frames == 20 and not summary.detector_cached
+    assert load_camera(out / "camera.json").width == 884
+    result = load_result(out / "result.npz")
+    assert result.joints.shape == (20, 24, 3)
+    # the walker is ~10 m in front of the camera (x ~ 0 in the calibration's frame), on the floor
+    assert np.all(np.abs(result.joints[:, 0, 0]) < 3.0)
+    assert np.all(result.joints[:, :, 2].min(axis=1) > -0.1)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["run"]["frames"] == 20 and "ground_pen_freq" in metrics["metrics"]
+    # the walker, not the man on the roof: the left-most detected hip stays right of the building
+    kp = json.loads((out / "keypoints.json").read_text())["keypoints"]
+    hips = np.array([[p[0] for p in frame[23:25]] for frame in kp])
+    assert hips.min() > 884 * 0.5
+    again = run_video(folder, out, RunOptions(**{**options.__dict__, "renders": False}), echo=lambda s: None)
+    assert again.detector_cached
