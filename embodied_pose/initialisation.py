@@ -39,7 +39,6 @@ class InitConfig:
     place_stay_weight: float = 1.0  # joints all but frozen while the neutral body is placed (stage 1)
     refine_shift: float = 0.15  # m: how far stage 2 may move the root from where stage 1 placed it
     min_visible: int = 8
-    max_search_frames: int = 30
     clearance: float = -0.02  # m: candidates deeper than this in furniture are rejected
 
 
@@ -74,7 +73,8 @@ def auto_initialise(
     fitted). -> InitResult (the estimator starts at `frame`)"""
     cfg = config or InitConfig()
     kp = np.asarray(keypoints, dtype=float)
-    frame = first_usable_frame(kp[: cfg.max_search_frames], cfg.min_visible)
+    # the first frame where the person is seen well enough (a video may start before they enter)
+    frame = first_usable_frame(kp, cfg.min_visible)
     # stage 1: the neutral standing body (joints held) is placed and turned: depth from its apparent size;
     # stage 2: the joints are refined with the root translation held within `refine_shift` of stage 1, so
     # that folding limbs in depth cannot buy a wrong depth from detector noise
