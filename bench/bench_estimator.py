@@ -125,6 +125,9 @@ def main() -> None:
                         help="model-based policy smoothing of the MPG increment")
     parser.add_argument("--root-smoothing", type=float, default=PolicyConfig().root_smoothing,
                         help="model-based policy smoothing of the root translation increment")
+    parser.add_argument("--root-alpha", type=float, default=PolicyConfig().root_alpha,
+                        help="alpha-beta filter on the root target: alpha (0 = off)")
+    parser.add_argument("--root-beta", type=float, default=PolicyConfig().root_beta)
     parser.add_argument("--max-force", type=float, default=ControllerConfig().max_force,
                         help="bound of the residual root force (fraction of body weight)")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
@@ -137,7 +140,8 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma)
-    base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing),
+    base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
+                                               root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue))
     if not (args.speed or args.accuracy):

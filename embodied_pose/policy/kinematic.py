@@ -34,6 +34,10 @@ class PolicyConfig:
 
     smoothing: float = 0.0
     root_smoothing: float | None = None
+    # alpha-beta (constant-velocity) filter on the root translation target: 0 = off; alpha weighs the
+    # new measurement, beta its velocity correction (no steady lag at a constant walking speed)
+    root_alpha: float = 0.0
+    root_beta: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("smoothing", "root_smoothing"):
@@ -48,10 +52,27 @@ class ModelBasedPolicy:
     def __init__(self, config: PolicyConfig | None = None) -> None:
         self.config = config or PolicyConfig()
         self._phi = np.zeros(POSE_DIM)
+        self._root: np.ndarray | None = None
+        self._root_velocity = np.zeros(3)
 
     def reset(self) -> None:
         """Forget the filter state (call at a sequence start or after a balance reset)."""
         self._phi = np.zeros(POSE_DIM)
+        self._root = None
+        self._root_velocity = np.zeros(3)
+
+    def _filter_root(self, measured: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        if cfg.root_alpha <= 0.0:
+            return measured
+        if self._root is None:
+            self._root = measured.copy()
+            return measured
+        predicted = self._root + self._root_velocity
+        innovation = measured - predicted
+        self._root = predicted + cfg.root_alpha * innovation
+        self._root_velocity = self._root_velocity + cfg.root_beta * innovation
+        return self._root.copy()
 
     def step(self, state: np.ndarray, phi: np.ndarray, occupancy: np.ndarray | None) -> np.ndarray:
         """state (75,), phi (75,), occupancy (unused) -> target pose (75,)"""
@@ -59,4 +80,6 @@ class ModelBasedPolicy:
         if self.config.root_smoothing is not None:
             s[:3] = self.config.root_smoothing
         self._phi = s * self._phi + (1.0 - s) * np.asarray(phi, dtype=float)
-        return np.asarray(state, dtype=float) + self._phi
+        target = np.asarray(state, dtype=float) + self._phi
+        target[:3] = self._filter_root(target[:3])
+        return target
