@@ -32,6 +32,8 @@ from embodied_pose.scene import Scene, load_scene
 MIN_USABLE_FRAMES = 2
 # A frame is usable when at least this many of the 12 keypoints are present.
 MIN_VISIBLE_KEYPOINTS = 6
+# An auto camera whose height is less certain than this (1 sigma, metres) gets a note.
+AUTO_CAMERA_UNCERTAIN_M = 0.25
 
 
 class RunError(ValueError):
@@ -104,7 +106,11 @@ def camera_for_video(camera_spec: str, seq: KeypointSequence, height: float, *, 
         figures = {"source": "auto", **auto.to_dict()}
         notes.append(f"camera estimated from the person (assumed {height:.2f} m tall): height "
                      f"{auto.camera_height:.2f} m, pitch {auto.pitch_deg:.1f} deg, roll {auto.roll_deg:.1f} deg, "
-                     f"focal {auto.focal_px:.0f} px from {auto.frames_used} frames")
+                     f"focal {auto.focal_px:.0f} px ({auto.focal_source}) from {auto.frames_used} frames")
+        height_std = float(auto.std.get("camera_height", 0.0))
+        if height_std > AUTO_CAMERA_UNCERTAIN_M:
+            notes.append(f"the auto camera is uncertain (height +- {height_std:.2f} m): a walk across the image at a "
+                         "constant distance constrains it weakly; give --focal, --fov or a camera file if you can")
         return auto.camera, figures, notes
     path = Path(camera_spec)
     if not path.exists():
