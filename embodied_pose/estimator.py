@@ -34,6 +34,7 @@ from embodied_pose.scene.primitives import Scene
 from embodied_pose.scene.sdf import CompiledScene, compile_scene, scene_sdf
 
 STAGES = ("mpg", "occupancy", "policy", "control", "frame")
+_FOOT_JOINTS = np.array([7, 8, 10, 11])  # L/R ankle, L/R foot
 
 
 class EstimatorError(ValueError):
@@ -91,6 +92,20 @@ def _support_height(compiled: CompiledScene) -> Callable[[np.ndarray], np.ndarra
         return np.clip(p[..., 2] - scene_sdf(compiled, p), 0.0, np.maximum(p[..., 2], 0.0))
 
     return support
+
+
+def lift_out_of_support(body: Body, pose: np.ndarray, support: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """The pose lifted so that no ankle or foot joint is below its rest height over the support under it
+    (the simulation must not start inside the floor). pose (75,); support: points (N, 3) -> heights (N,)
+    -> (75,)"""
+    feet = forward_kinematics(body, pose).joints[_FOOT_JOINTS]
+    floor = support(feet) + body.rest_joints[_FOOT_JOINTS, 2]
+    lift = float(np.max(floor - feet[:, 2]))
+    if lift <= 0.0:
+        return pose
+    lifted = np.array(pose, dtype=float)
+    lifted[2] += lift
+    return lifted
 
 
 class Estimator:
@@ -181,6 +196,7 @@ class Estimator:
             target_joints = forward_kinematics(self.body, target).joints
             if np.mean(np.linalg.norm(joints - target_joints, axis=-1)) > self.config.balance_threshold:
                 failed = True
+                target = lift_out_of_support(self.body, target, self.support)
                 self.sim.reset(target, previous_pose=self._previous_target)
                 self.controller.reset()
                 self.policy.reset()
@@ -224,7 +240,7 @@ def estimate_sequence(
             raise EstimatorError(f"init must be 'auto' or a pose array, got {init!r}")
         fit = auto_initialise(kp, camera, body, scene, fps=fps, config=cfg.init, mpg_config=cfg.mpg,
                               support_height=est.support)
-        init_pose, start = fit.pose, fit.frame
+        init_pose, start = lift_out_of_support(body, fit.pose, est.support), fit.frame
     else:
         init_pose, start = np.asarray(init, dtype=float), 0
     frames: list[FrameResult] = []

@@ -90,3 +90,23 @@ def test_result_file_round_trip(case, tmp_path):
     np.testing.assert_array_equal(back.failed, res.failed)
     assert back.fps_input == motion.fps and back.body.height == motion.body.height
     assert back.config["physics"] is True
+
+
+def test_lift_out_of_support_raises_a_sunken_pose_to_stand_on_the_floor_and_leaves_a_standing_one():
+    from embodied_pose.body import Body, joint_positions
+    from embodied_pose.body.skeleton import neutral_pose
+    from embodied_pose.estimator import lift_out_of_support
+
+    body = Body(1.75)
+
+    def floor(points):
+        return np.zeros(points.shape[:-1])
+
+    standing = neutral_pose(body)
+    np.testing.assert_array_equal(lift_out_of_support(body, standing, floor), standing)
+    sunk = standing.copy()
+    sunk[2] -= 0.3
+    lifted = lift_out_of_support(body, sunk, floor)
+    np.testing.assert_allclose(lifted, standing, atol=1e-9)
+    feet = joint_positions(body, lifted)[[7, 8, 10, 11], 2]
+    assert feet.min() >= body.rest_joints[[7, 8, 10, 11], 2].min() - 1e-9
