@@ -164,6 +164,10 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     source = open_frames(video, fps=opts.fps)
     echo(f"{source.path}: {source.n_frames} frames, {source.width}x{source.height}, {source.fps:g} fps")
     scene: Scene = load_scene(opts.scene)
+    if opts.camera != "auto":  # a bad camera file fails now, not after the detector has run
+        if not Path(opts.camera).exists():
+            raise RunError(f"--camera {opts.camera}: no such file (give a camera file or 'auto')")
+        load_camera(opts.camera)
 
     start = time.perf_counter()
     seq, cached = load_or_detect(source, out / "keypoints.json", person=opts.person, progress=opts.progress)
@@ -241,7 +245,11 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     if opts.plots:
         from embodied_pose.render.report import write_report
 
+        shown = {k: v for k, v in summary.to_dict().items() if k not in ("skipped_frame_indices", "files", "notes",
+                                                                           "seconds")}
+        shown["seconds per stage"] = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
+        shown["estimator ms per frame"] = ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items())
         report = write_report(out, title=f"embodied-pose: {source.path.name}", metrics=metrics,
-                              summary=summary.to_dict(), plots=plots, videos=videos, notes=notes)
+                              summary=shown, plots=plots, videos=videos, notes=notes)
         files["report"] = report.name
     return summary
