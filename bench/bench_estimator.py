@@ -136,14 +136,20 @@ def main() -> None:
                         help="MPG pull of the observed joints towards the neutral standing pose (per rad^2)")
     parser.add_argument("--upright-sigma", type=float, default=MPGConfig().upright_sigma,
                         help="MPG pelvis-upright prior (rad per px; 0 = off)")
+    parser.add_argument("--pose-prior", default=EstimatorConfig().pose_prior,
+                        help="'' (none), 'default' (the shipped learned CMU prior) or a prior npz")
+    parser.add_argument("--pose-prior-weight", type=float, default=MPGConfig().pose_prior_weight)
+    parser.add_argument("--init-with-prior", action="store_true", help="the auto-init refinement uses the prior")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma)
+    mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma,
+                    pose_prior_weight=args.pose_prior_weight)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force),
-                           heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue))
+                           heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
+                           init_with_prior=args.init_with_prior)
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}

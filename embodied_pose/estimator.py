@@ -28,6 +28,7 @@ from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
+from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.occupancy import occupancy_grid
 from embodied_pose.scene.primitives import Scene
@@ -52,6 +53,10 @@ class EstimatorConfig:
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
     physics: bool = True
     occupancy: bool = True
+    # the learned pose prior in the MPG: "" = none (the posture pull towards standing), "default" = the
+    # shipped CMU prior (embodied_pose/data/pose_prior_cmu.npz), or a prior npz path
+    pose_prior: str = "default"
+    init_with_prior: bool = False  # the auto-init's refinement uses the pose prior too
     balance_threshold: float = 0.3
     physics_hz: float = 450.0
     # where the MPG descent starts (and its stay prior is centred): 0 = the simulated state q_t (the
@@ -122,7 +127,10 @@ class Estimator:
         self.fps = float(fps)
         self.compiled_scene = compile_scene(scene)
         self.support = _support_height(self.compiled_scene)
-        self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support)
+        prior = None
+        if cfg.pose_prior:
+            prior = load_pose_prior() if cfg.pose_prior == "default" else load_pose_prior(cfg.pose_prior)
+        self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support, pose_prior=prior)
         self.policy = ModelBasedPolicy(cfg.policy)
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
@@ -239,6 +247,7 @@ def estimate_sequence(
         if init != "auto":
             raise EstimatorError(f"init must be 'auto' or a pose array, got {init!r}")
         fit = auto_initialise(kp, camera, body, scene, fps=fps, config=cfg.init, mpg_config=cfg.mpg,
+                              pose_prior=est.mpg.pose_prior if cfg.init_with_prior else None,
                               support_height=est.support)
         init_pose, start = lift_out_of_support(body, fit.pose, est.support), fit.frame
     else:

@@ -22,6 +22,7 @@ from embodied_pose.camera import Camera
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import scene_clearance
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
+from embodied_pose.pose_prior import PosePrior
 from embodied_pose.scene.primitives import Scene
 
 
@@ -68,9 +69,11 @@ def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: 
 def auto_initialise(
     keypoints: np.ndarray, camera: Camera, body: Body, scene: Scene | None = None, *, fps: float = 30.0,
     config: InitConfig | None = None, mpg_config: MPGConfig | None = None, support_height=None,
+    pose_prior: PosePrior | None = None,
 ) -> InitResult:
     """Fit the first pose. keypoints (T, 12, 3) of the sequence (only the first usable frame is
-    fitted). -> InitResult (the estimator starts at `frame`)"""
+    fitted); pose_prior: a learned joint-rotation prior for the refinement (stage 2). -> InitResult (the
+    estimator starts at `frame`)"""
     cfg = config or InitConfig()
     kp = np.asarray(keypoints, dtype=float)
     # the first frame where the person is seen well enough (a video may start before they enter)
@@ -89,7 +92,7 @@ def auto_initialise(
         body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stance_sigma=0.0,
                               stay_weight_root=1e-6,
                               max_root_speed=cfg.refine_shift * fps, translation_prior=1e-8, tolerance=1e-5),
-        support_height=support_height,
+        support_height=support_height, pose_prior=pose_prior,
     )
     headings = np.linspace(-np.pi, np.pi, cfg.n_headings, endpoint=False)
     candidates = []

@@ -31,6 +31,7 @@ from embodied_pose.body.kinematics import check_pose, keypoints_jacobian
 from embodied_pose.body.rotations import axis_angle_to_matrix, left_jacobian, skew
 from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask, neutral_pose
 from embodied_pose.camera import Camera
+from embodied_pose.pose_prior import PosePrior
 
 _ANKLES = np.array([10, 11])  # R_ankle, L_ankle in the 12 keypoints
 
@@ -58,6 +59,9 @@ class MPGConfig:
     stay_weight_root: float = 1e-3
     neutral_weight: float = 1e-2  # nu: pulls joints no keypoint observes towards the neutral standing pose
     posture_weight: float = 1e-3  # the same pull on the observed joints (depth ambiguities resolve towards standing)
+    # weight of a learned pose prior's Mahalanobis penalty (embodied_pose.pose_prior; used when the MPG is
+    # given a prior, and then replaces the posture pull on the observed joints)
+    pose_prior_weight: float = 5e-5
     unobserved_stay_weight: float = 1e-2
     damping: float = 1e-6  # Levenberg-Marquardt diagonal
     max_rotation_step: float = 0.5  # rad, largest change of one dof in one descent step
@@ -132,9 +136,10 @@ class MultiStepProjectionGradient:
     """MPG for one body seen by one camera. `increment(pose, keypoints, fps)` -> MPGResult."""
 
     def __init__(self, body: Body, camera: Camera, config: MPGConfig | None = None,
-                 support_height: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+                 support_height: Callable[[np.ndarray], np.ndarray] | None = None,
+                 pose_prior: PosePrior | None = None) -> None:
         """support_height: (N, 3) points -> (N,) height of the surface the point would stand on
-        (default: the floor, z = 0)."""
+        (default: the floor, z = 0); pose_prior: a learned Gaussian over the joint rotations."""
         self.body = body
         self.support_height = support_height or (lambda p: np.zeros(p.shape[:-1]))
         self._ankle_height = float(body.rest_joints[7, 2])
@@ -144,7 +149,14 @@ class MultiStepProjectionGradient:
         dof_joint = np.repeat(np.arange(NUM_JOINTS), 3)  # rotation dof d (0..71) -> joint
         stay = np.where(unobs[dof_joint], cfg.unobserved_stay_weight, cfg.stay_weight)
         stay[:3] = cfg.stay_weight_root
-        neutral = np.where(unobs[dof_joint], cfg.neutral_weight, cfg.posture_weight)
+        self.pose_prior = pose_prior
+        self._prior_H = None
+        if pose_prior is not None and cfg.pose_prior_weight > 0:
+            self._prior_H = np.zeros((POSE_DIM, POSE_DIM))
+            self._prior_H[6:, 6:] = cfg.pose_prior_weight * pose_prior.precision
+            self._prior_mean = np.concatenate([np.zeros(6), pose_prior.mean])
+        posture = 0.0 if self._prior_H is not None else cfg.posture_weight
+        neutral = np.where(unobs[dof_joint], cfg.neutral_weight, posture)
         neutral[:3] = 0.0
         # per pose dof (75): translation first (metres), then rotations (radians)
         self._stay = np.concatenate([np.full(3, cfg.translation_stay_weight), stay])
@@ -159,6 +171,9 @@ class MultiStepProjectionGradient:
         rho = np.where(r <= huber, r * r, 2 * huber * r - huber * huber)
         loss = float(np.sum(w * rho) + np.sum(prior_residual_px**2)) / self._focal**2
         loss += float(np.sum(self._stay * (q - q0) ** 2) + np.sum(self._neutral * (q - self._rest) ** 2))
+        if self._prior_H is not None:
+            d = q - self._prior_mean
+            loss += float(d @ self._prior_H @ d)
         if cue is not None:
             loss += cue_weight * float(np.sum((q[3:6] - cue) ** 2))
         return loss
@@ -256,6 +271,9 @@ class MultiStepProjectionGradient:
             diag = self._stay + self._neutral + cfg.damping
             H = Jw.T @ Jw + np.diag(diag)
             g = Jw.T @ rw + self._stay * (q - q0) + self._neutral * (q - self._rest)
+            if self._prior_H is not None:
+                H += self._prior_H
+                g += self._prior_H @ (q - self._prior_mean)
             if root_orientation_cue is not None:
                 H[3:6, 3:6] += cue_weight * np.eye(3)
                 g[3:6] += cue_weight * (q[3:6] - root_orientation_cue)
