@@ -262,6 +262,7 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 @click.argument("video", type=click.Path(exists=True))
 @click.option("--camera", "camera", default="auto", show_default=True,
               help="Camera file (JSON, Pose2Sim TOML, OpenCV YAML) or 'auto' (from the person over a flat floor).")
+@click.option("--camera-name", help="Which camera of a calibration file that holds several.")
 @click.option("--scene", default="empty", show_default=True, help="Scene JSON/MJCF file or built-in name.")
 @click.option("--height", type=float, default=1.75, show_default=True, help="The person's height in metres.")
 @click.option("--mass", type=float, help="Body mass in kg (default: from height at BMI 22.5).")
@@ -275,24 +276,25 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 @click.option("--renders/--no-renders", default=True, show_default=True, help="Write overlay.mp4 and scene.mp4.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Output folder.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Also write the run summary as JSON here.")
-def run(video: str, camera: str, scene: str, height: float, mass: float | None, person: str | None,
+def run(video: str, camera: str, camera_name: str | None, scene: str, height: float, mass: float | None,
+        person: str | None,
         fps: float | None, focal_px: float | None, fov_deg: float | None, physics: bool, renders: bool,
         out_dir: str, json_out: str | None) -> None:
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
     plots, metrics and report.html in --out."""
     from embodied_pose.run import RunOptions, run_video
 
-    options = RunOptions(camera=camera, scene=scene, height=height, mass=mass, person=_parse_point(person), fps=fps,
-                         focal_px=focal_px, fov_deg=fov_deg, physics=physics, renders=renders)
+    options = RunOptions(camera=camera, camera_name=camera_name, scene=scene, height=height, mass=mass,
+                         person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg, physics=physics,
+                         renders=renders)
     summary = run_video(video, out_dir, options, echo=click.echo)
     for note in summary.notes:
         click.echo(f"note: {note}")
     cached = " (cached detections)" if summary.detector_cached else ""
-    click.echo(f"detector: {summary.detected_frames}/{summary.frames} frames with a person, "
+    click.echo(f"detector: a person in {summary.detected_frames}/{summary.frames} frames, "
                f"{summary.detector_fps:.1f} frames/s{cached}")
     click.echo(f"estimator: {summary.estimator_fps:.0f} frames/s (detector excluded), balance lost in "
-               f"{summary.failed_frames} frames, coasted {summary.coasted_frames}, "
-               f"skipped {len(summary.skipped_frames)}")
+               f"{summary.failed_frames} frames, coasted {summary.coasted_frames} (from frame {summary.init_frame})")
     click.echo(f"wrote {', '.join(summary.files.values())} in {out_dir}")
     _write_json(json_out, summary.to_dict())
 

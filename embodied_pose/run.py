@@ -15,23 +15,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from embodied_pose.body.keypoints import MISSING_CONFIDENCE
 from embodied_pose.body.skeleton import Body
-from embodied_pose.camera import Camera, load_camera, save_camera
+from embodied_pose.camera import Camera, load_cameras, save_camera
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
 from embodied_pose.observe.keypoint_file import KeypointSequence
+from embodied_pose.result import SequenceResult
 from embodied_pose.scene import Scene, load_scene
 
-# Fewer usable frames than this and a run has nothing to estimate.
-MIN_USABLE_FRAMES = 2
-# A frame is usable when at least this many of the 12 keypoints are present.
-MIN_VISIBLE_KEYPOINTS = 6
+# Fewer frames than this and a run has nothing to estimate.
+MIN_FRAMES = 2
 # An auto camera whose height is less certain than this (1 sigma, metres) gets a note.
 AUTO_CAMERA_UNCERTAIN_M = 0.25
 
@@ -42,11 +42,13 @@ class RunError(ValueError):
 
 @dataclass
 class RunOptions:
-    """Settings of one `run`. camera: a camera file or "auto"; scene: a scene file or built-in name;
-    focal_px / fov_deg: intrinsics for the auto camera; person: (x, y) pixel near the person to follow
-    on the first frame; fps: override the video's frame rate; renders: write overlay.mp4 and scene.mp4."""
+    """Settings of one `run`. camera: a camera file or "auto"; camera_name: which camera of a file that
+    holds several; scene: a scene file or built-in name; height (m) and mass (kg) of the person;
+    focal_px / fov_deg: intrinsics for the auto camera; person: (x, y) pixel near the person to follow;
+    fps: override the video's frame rate; renders: write overlay.mp4 and scene.mp4. Checked on creation."""
 
     camera: str = "auto"
+    camera_name: str | None = None
     scene: str = "empty"
     height: float = 1.75
     mass: float | None = None
@@ -59,6 +61,24 @@ class RunOptions:
     plots: bool = True
     progress: bool = True
 
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.height <= 2.5:
+            raise RunError(f"--height must be between 1.0 and 2.5 m, got {self.height}")
+        if self.mass is not None and not 20.0 <= self.mass <= 300.0:
+            raise RunError(f"--mass must be between 20 and 300 kg, got {self.mass}")
+        if self.fps is not None and not (np.isfinite(self.fps) and self.fps > 0):
+            raise RunError(f"--fps must be positive, got {self.fps}")
+        if self.focal_px is not None and not (np.isfinite(self.focal_px) and self.focal_px > 0):
+            raise RunError(f"--focal must be a positive number of pixels, got {self.focal_px}")
+        if self.fov_deg is not None and not 1.0 <= self.fov_deg <= 170.0:
+            raise RunError(f"--fov must be between 1 and 170 degrees, got {self.fov_deg}")
+        if self.focal_px is not None and self.fov_deg is not None:
+            raise RunError("give --focal or --fov, not both")
+        if self.camera != "auto" and (self.focal_px is not None or self.fov_deg is not None):
+            raise RunError(f"--focal / --fov apply to --camera auto only; {self.camera} has its own intrinsics")
+        if self.camera == "auto" and self.camera_name is not None:
+            raise RunError("--camera-name applies to a camera file, not to --camera auto")
+
 
 @dataclass
 class RunSummary:
@@ -66,76 +86,101 @@ class RunSummary:
 
     frames: int
     detected_frames: int
-    usable_frames: int
-    skipped_frames: list[int]
+    frames_without_person: list[int]
+    init_frame: int
+    coasted_frames: int
+    failed_frames: int
     detector_fps: float
     detector_cached: bool
     estimator_fps: float
     camera_source: str
-    failed_frames: int
-    coasted_frames: int
     seconds: dict[str, float] = field(default_factory=dict)
     files: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
-        """JSON-ready dict (skipped frames as a list of frame indices)."""
+        """JSON-ready dict."""
         return {
-            "frames": self.frames, "detected_frames": self.detected_frames, "usable_frames": self.usable_frames,
-            "skipped_frames": len(self.skipped_frames), "skipped_frame_indices": self.skipped_frames,
+            "frames": self.frames, "detected_frames": self.detected_frames,
+            "frames_without_person": len(self.frames_without_person),
+            "frames_without_person_indices": self.frames_without_person, "init_frame": self.init_frame,
+            "coasted_frames": self.coasted_frames, "failed_frames": self.failed_frames,
             "detector_fps": self.detector_fps, "detector_cached": self.detector_cached,
             "estimator_fps": self.estimator_fps, "camera_source": self.camera_source,
-            "failed_frames": self.failed_frames, "coasted_frames": self.coasted_frames,
             "seconds": self.seconds, "files": self.files, "notes": self.notes,
         }
 
 
-def camera_for_video(camera_spec: str, seq: KeypointSequence, height: float, *, focal_px: float | None = None,
-                     fov_deg: float | None = None) -> tuple[Camera, dict, list[str]]:
-    """The camera of a run: a camera file fitted to the video's image size, or "auto" (from the person).
+def fit_camera_to_image(camera: Camera, width: int, height: int, source: str) -> tuple[Camera, list[str]]:
+    """A calibration for another resolution of the same aspect ratio, rescaled to width x height (with a
+    note); another aspect ratio is a RunError naming `source`. -> (camera, notes)"""
+    if (camera.width, camera.height) == (width, height):
+        return camera, []
+    sx, sy = width / camera.width, height / camera.height
+    if abs(sx - sy) > 0.01 * max(sx, sy):
+        raise RunError(f"{source}: the calibration is for {camera.width}x{camera.height} images, the video is "
+                       f"{width}x{height} (another aspect ratio)")
+    K = camera.K.copy()
+    K[0] *= sx
+    K[1] *= sy
+    note = (f"{Path(source).name}: intrinsics rescaled from {camera.width}x{camera.height} to the video's "
+            f"{width}x{height}")
+    return Camera(K=K, R=camera.R, t=camera.t, width=width, height=height, dist=camera.dist), [note]
 
-    seq: the detections (their width/height are the video's); height: the person's height in metres.
-    A calibration for another resolution with the same aspect ratio is rescaled (with a note); another
-    aspect ratio is an error. -> (camera, figures for JSON, notes)
-    """
-    notes: list[str] = []
-    if camera_spec == "auto":
-        from embodied_pose.camera_auto import estimate_camera
 
-        auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg)
-        figures = {"source": "auto", **auto.to_dict()}
-        notes.append(f"camera estimated from the person (assumed {height:.2f} m tall): height "
-                     f"{auto.camera_height:.2f} m, pitch {auto.pitch_deg:.1f} deg, roll {auto.roll_deg:.1f} deg, "
-                     f"focal {auto.focal_px:.0f} px ({auto.focal_source}) from {auto.frames_used} frames")
-        height_std = float(auto.std.get("camera_height", 0.0))
-        if height_std > AUTO_CAMERA_UNCERTAIN_M:
-            notes.append(f"the auto camera is uncertain (height +- {height_std:.2f} m): a walk across the image at a "
-                         "constant distance constrains it weakly; give --focal, --fov or a camera file if you can")
-        return auto.camera, figures, notes
-    path = Path(camera_spec)
+def camera_from_file(path: str | Path, width: int, height: int, name: str | None = None) -> tuple[Camera, list[str]]:
+    """The camera of a calibration file for width x height images: the only camera, or the one called `name`
+    (a file with several needs a name). -> (camera, notes)"""
+    path = Path(path)
     if not path.exists():
-        raise RunError(f"--camera {camera_spec}: no such file (give a camera file or 'auto')")
-    camera = load_camera(path)
-    size = (seq.width, seq.height)
-    if (camera.width, camera.height) != size:
-        sx, sy = seq.width / camera.width, seq.height / camera.height
-        if abs(sx - sy) > 0.01 * max(sx, sy):
-            raise RunError(f"{path}: the calibration is for {camera.width}x{camera.height} images, the video is "
-                           f"{seq.width}x{seq.height} (another aspect ratio)")
-        K = camera.K.copy()
-        K[0] *= sx
-        K[1] *= sy
-        notes.append(f"{path.name}: intrinsics rescaled from {camera.width}x{camera.height} to the video's "
-                     f"{seq.width}x{seq.height}")
-        camera = Camera(K=K, R=camera.R, t=camera.t, width=seq.width, height=seq.height, dist=camera.dist)
-    return camera, {"source": str(path)}, notes
+        raise RunError(f"--camera {path}: no such file (give a camera file or 'auto')")
+    cameras = load_cameras(path, image_size=(width, height))
+    if name is None and len(cameras) > 1:
+        raise RunError(f"{path} holds {len(cameras)} cameras ({', '.join(cameras)}): pick one with --camera-name")
+    if name is not None and name not in cameras:
+        raise RunError(f"{path}: no camera named {name!r}; available: {', '.join(cameras)}")
+    camera = cameras[name] if name is not None else next(iter(cameras.values()))
+    return fit_camera_to_image(camera, width, height, str(path))
 
 
-def usable_frames(keypoints: np.ndarray) -> np.ndarray:
-    """Frames with enough keypoints to steer the body. keypoints (T, 12, 3) -> (T,) bool"""
+def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | None = None,
+                    fov_deg: float | None = None) -> tuple[Camera, dict, list[str]]:
+    """`--camera auto`: the camera estimated from the detected person (an upright adult of `height` m on a
+    flat floor). seq: the detections. -> (camera, figures for JSON, notes)"""
+    from embodied_pose.camera_auto import estimate_camera
+
+    auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg)
+    notes = [f"camera estimated from the person (assumed {height:.2f} m tall): height "
+             f"{auto.camera_height:.2f} m, pitch {auto.pitch_deg:.1f} deg, roll {auto.roll_deg:.1f} deg, "
+             f"focal {auto.focal_px:.0f} px ({auto.focal_source}) from {auto.frames_used} frames"]
+    height_std = float(auto.std.get("camera_height", 0.0))
+    if height_std > AUTO_CAMERA_UNCERTAIN_M:
+        notes.append(f"the auto camera is uncertain (height +- {height_std:.2f} m): a walk across the image at a "
+                     "constant distance constrains it weakly; give --focal, --fov or a camera file if you can")
+    return auto.camera, {"source": "auto", **auto.to_dict()}, notes
+
+
+def present_keypoints(keypoints: np.ndarray) -> np.ndarray:
+    """Keypoints that are there (finite, confidence >= 0.1). keypoints (T, K, 3) -> (T, K) bool"""
     kp = np.asarray(keypoints, dtype=float)
-    present = np.isfinite(kp[..., :2]).all(axis=-1) & (kp[..., 2] >= MISSING_CONFIDENCE)
-    return present.sum(axis=1) >= MIN_VISIBLE_KEYPOINTS
+    return np.isfinite(kp[..., :2]).all(axis=-1) & (kp[..., 2] >= MISSING_CONFIDENCE)
+
+
+def estimated_part(result: SequenceResult) -> SequenceResult:
+    """The frames the estimator estimated (from its initialisation frame on; the frames before repeat the
+    first pose and would dilute every mean). -> SequenceResult of T - init_frame frames"""
+    s = result.init_frame
+    if s == 0:
+        return result
+    arrays = {f.name: getattr(result, f.name)[s:] for f in fields(result)
+              if isinstance(getattr(result, f.name), np.ndarray)}
+    return replace(result, **arrays, init_frame=0)
+
+
+# Files a run writes; a re-run into the same folder removes the old ones first (keypoints.json stays: it
+# is the detection cache and checks itself).
+OUTPUT_FILES = ("camera.json", "camera_auto.json", "result.npz", "metrics.json", "overlay.mp4", "scene.mp4",
+                "report.html")
 
 
 def _bar(progress: bool, total: int, desc: str):  # noqa: ANN202 - tqdm type
@@ -157,50 +202,57 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     opts = options or RunOptions()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in OUTPUT_FILES:  # no stale outputs of an earlier run next to this one's
+        (out / name).unlink(missing_ok=True)
     seconds: dict[str, float] = {}
     files: dict[str, str] = {}
     notes: list[str] = []
 
+    # everything that can be checked before the detector runs is checked now
     source = open_frames(video, fps=opts.fps)
     echo(f"{source.path}: {source.n_frames} frames, {source.width}x{source.height}, {source.fps:g} fps")
+    if source.n_frames < MIN_FRAMES:
+        raise RunError(f"{source.path}: {source.n_frames} frame(s); a run needs at least {MIN_FRAMES}")
     scene: Scene = load_scene(opts.scene)
-    if opts.camera != "auto":  # a bad camera file fails now, not after the detector has run
-        if not Path(opts.camera).exists():
-            raise RunError(f"--camera {opts.camera}: no such file (give a camera file or 'auto')")
-        load_camera(opts.camera)
+    body = Body(opts.height, opts.mass)
+    camera: Camera | None = None
+    camera_figures: dict = {"source": "auto"}
+    if opts.camera != "auto":
+        camera, camera_notes = camera_from_file(opts.camera, source.width, source.height, opts.camera_name)
+        camera_figures = {"source": str(opts.camera), "name": opts.camera_name}
+        notes += camera_notes
 
     start = time.perf_counter()
     seq, cached = load_or_detect(source, out / "keypoints.json", person=opts.person, progress=opts.progress)
     seconds["detect"] = time.perf_counter() - start
     files["keypoints"] = "keypoints.json"
-    detector_fps = float(seq.meta.get("detector_fps", float("nan")))
+    detector_fps = seq.meta.get("detector_fps")
+    detector_fps = float(detector_fps) if detector_fps is not None else float("nan")
     kp = seq.ep12()
-    present = np.isfinite(kp[..., :2]).all(axis=-1) & (kp[..., 2] >= MISSING_CONFIDENCE)
-    detected = int(present.any(axis=1).sum())
-    usable = usable_frames(kp)
-    skipped = [int(t) for t in np.flatnonzero(~usable)]
-    if usable.sum() < MIN_USABLE_FRAMES:
-        raise RunError(f"{source.path}: a person was found in {detected} of {len(kp)} frames and only "
-                       f"{int(usable.sum())} have {MIN_VISIBLE_KEYPOINTS}+ keypoints; nothing to estimate")
-    if skipped:
-        notes.append(f"{len(skipped)} of {len(kp)} frames had fewer than {MIN_VISIBLE_KEYPOINTS} keypoints: "
-                     f"the body coasted through them (first: {skipped[:10]})")
+    present = present_keypoints(kp)
+    detected = present.any(axis=1)
+    need = InitConfig().min_visible
+    if not np.any(present.sum(axis=1) >= need):
+        raise RunError(f"{source.path}: a person was found in {int(detected.sum())} of {len(kp)} frames, but in "
+                       f"none with {need} or more of the 12 body keypoints (needed to start); nothing to estimate")
+    without = [int(t) for t in np.flatnonzero(~detected)]
+    if without:
+        notes.append(f"no person detected in {len(without)} of {len(kp)} frames (first: {without[:10]})")
 
     start = time.perf_counter()
-    camera, camera_figures, camera_notes = camera_for_video(opts.camera, seq, opts.height, focal_px=opts.focal_px,
-                                                            fov_deg=opts.fov_deg)
-    seconds["camera"] = time.perf_counter() - start
-    notes += camera_notes
-    if opts.camera == "auto" and scene.primitives:
-        notes.append("the auto camera defines its own room frame (camera above the origin, looking along +x): "
-                     "the scene's furniture is not registered to it")
-    save_camera(camera, out / "camera.json")
-    files["camera"] = "camera.json"
-    if opts.camera == "auto":
+    if camera is None:
+        camera, camera_figures, camera_notes = auto_camera_for(seq, opts.height, focal_px=opts.focal_px,
+                                                               fov_deg=opts.fov_deg)
+        notes += camera_notes
+        if scene.primitives:
+            notes.append("the auto camera defines its own room frame (camera above the origin, looking along "
+                         "+x): the scene's furniture is not registered to it")
         write_json(out / "camera_auto.json", camera_figures)
         files["camera_auto"] = "camera_auto.json"
+    seconds["camera"] = time.perf_counter() - start
+    save_camera(camera, out / "camera.json")
+    files["camera"] = "camera.json"
 
-    body = Body(opts.height, opts.mass)
     start = time.perf_counter()
     with _bar(opts.progress, len(kp), "estimate") as bar:
         result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=EstimatorConfig(physics=opts.physics),
@@ -208,48 +260,61 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     seconds["estimate"] = time.perf_counter() - start
     result.save(out / "result.npz")
     files["result"] = "result.npz"
+    if result.init_frame > 0:
+        notes.append(f"the estimate starts at frame {result.init_frame}, the first with {need}+ keypoints; the "
+                     "frames before repeat its pose and are left out of the metrics")
+    coasted_after = int(result.coasted[result.init_frame + 1:].sum())
+    if coasted_after:
+        notes.append(f"the body coasted (too few keypoints to steer it) through {coasted_after} frames after the start")
 
+    estimated = estimated_part(result)
     series = plausibility_series(result, scene)
-    metrics = plausibility_metrics(result, scene, series=series)
+    metrics = plausibility_metrics(estimated, scene)
+    summary = RunSummary(
+        frames=len(kp), detected_frames=int(detected.sum()), frames_without_person=without,
+        init_frame=result.init_frame, coasted_frames=int(result.coasted.sum()),
+        failed_frames=int(result.failed.sum()), detector_fps=detector_fps, detector_cached=cached,
+        estimator_fps=float(result.fps), camera_source=str(camera_figures["source"]), seconds=seconds, files=files,
+        notes=notes,
+    )
+
+    def write_metrics() -> None:
+        files["metrics"] = "metrics.json"
+        write_json(out / "metrics.json", {"metrics": metrics, "run": summary.to_dict(), "camera": camera_figures,
+                                          "timings_ms": result.timings_ms})
+
+    write_metrics()  # now: a failing render below must not lose the figures
 
     videos: list[Path] = []
     if opts.renders:
         from embodied_pose.render.overlay import write_overlay_video
         from embodied_pose.render.scene_view import render_scene_video
 
-        start = time.perf_counter()
-        videos.append(write_overlay_video(out / "overlay.mp4", source, camera, result, seq, progress=opts.progress))
-        seconds["overlay"] = time.perf_counter() - start
-        start = time.perf_counter()
-        videos.append(render_scene_video(out / "scene.mp4", result, scene, camera, progress=opts.progress))
-        seconds["scene_render"] = time.perf_counter() - start
-        files.update(overlay="overlay.mp4", scene="scene.mp4")
+        for name, make in (("overlay", lambda p: write_overlay_video(p, source, camera, result, seq,
+                                                                     progress=opts.progress)),
+                           ("scene", lambda p: render_scene_video(p, result, scene, camera, progress=opts.progress))):
+            start = time.perf_counter()
+            try:
+                videos.append(make(out / f"{name}.mp4"))
+                files[name] = f"{name}.mp4"
+            except (ValueError, RuntimeError, OSError) as exc:
+                notes.append(f"{name}.mp4 was not written: {exc}")
+            seconds[name] = time.perf_counter() - start
     plots: list[Path] = []
     if opts.plots:
         from embodied_pose.render.plots import write_plots
+        from embodied_pose.render.report import write_report
 
         start = time.perf_counter()
         plots = write_plots(out / "plots", result, scene, series)
         seconds["plots"] = time.perf_counter() - start
         files["plots"] = "plots/"
-
-    summary = RunSummary(
-        frames=len(kp), detected_frames=detected, usable_frames=int(usable.sum()), skipped_frames=skipped,
-        detector_fps=detector_fps, detector_cached=cached, estimator_fps=float(result.fps),
-        camera_source=str(camera_figures["source"]), failed_frames=int(result.failed.sum()),
-        coasted_frames=int(result.coasted.sum()), seconds=seconds, files=files, notes=notes,
-    )
-    write_json(out / "metrics.json", {"metrics": metrics, "run": summary.to_dict(), "camera": camera_figures,
-                                      "timings_ms": result.timings_ms})
-    files["metrics"] = "metrics.json"
-    if opts.plots:
-        from embodied_pose.render.report import write_report
-
-        shown = {k: v for k, v in summary.to_dict().items() if k not in ("skipped_frame_indices", "files", "notes",
-                                                                           "seconds")}
+        files["report"] = "report.html"
+        shown = {k: v for k, v in summary.to_dict().items()
+                 if k not in ("frames_without_person_indices", "files", "notes", "seconds")}
         shown["seconds per stage"] = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
         shown["estimator ms per frame"] = ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items())
-        report = write_report(out, title=f"embodied-pose: {source.path.name}", metrics=metrics,
-                              summary=shown, plots=plots, videos=videos, notes=notes)
-        files["report"] = report.name
+        write_report(out, title=f"embodied-pose: {source.path.name}", metrics=metrics, summary=shown, plots=plots,
+                     videos=videos, notes=notes)
+    write_metrics()
     return summary

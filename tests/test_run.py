@@ -7,7 +7,14 @@ import pytest
 from embodied_pose.camera import Camera, load_camera, save_camera
 from embodied_pose.observe.keypoint_file import KeypointSequence
 from embodied_pose.result import load_result
-from embodied_pose.run import RunError, RunOptions, camera_for_video, run_video, usable_frames
+from embodied_pose.run import (
+    RunError,
+    RunOptions,
+    camera_from_file,
+    estimated_part,
+    present_keypoints,
+    run_video,
+)
 
 SPORTS2D = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "video" / "sports2d_demo"
 HAVE_SPORTS2D = (SPORTS2D / "demo.mp4").is_file()
@@ -19,25 +26,49 @@ def _keypoints(width: int = 640, height: int = 360, frames: int = 3) -> Keypoint
     return KeypointSequence(kp, "ep12", 30.0, width, height)
 
 
-def test_usable_frames_need_six_keypoints():
+def test_present_keypoints_need_finite_pixels_and_confidence():
     kp = _keypoints().keypoints.copy()
     kp[1, :7, :2] = np.nan
     kp[2, :6, 2] = 0.05
-    assert usable_frames(kp).tolist() == [True, False, True]
+    assert present_keypoints(kp).sum(axis=1).tolist() == [12, 5, 6]
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(height=-1.0), "--height"), (dict(mass=-5.0), "--mass"), (dict(fps=0.0), "--fps"),
+    (dict(focal_px=-1.0), "--focal"), (dict(fov_deg=0.0), "--fov"), (dict(focal_px=900.0, fov_deg=60.0), "not both"),
+    (dict(camera="cam.toml", focal_px=900.0), "auto only"), (dict(camera_name="cam_01"), "camera file"),
+])
+def test_bad_options_fail_before_anything_runs(bad, match):
+    with pytest.raises(RunError, match=match):
+        RunOptions(**bad)
 
 
 def test_camera_file_for_another_resolution_is_rescaled(tmp_path):
     cam = Camera.look_at([4.0, 0.0, 1.5], [0.0, 0.0, 1.0], 60.0, 1280, 720)
     save_camera(cam, tmp_path / "cam.json")
-    camera, figures, notes = camera_for_video(str(tmp_path / "cam.json"), _keypoints(640, 360), 1.75)
+    camera, notes = camera_from_file(tmp_path / "cam.json", 640, 360)
     assert (camera.width, camera.height) == (640, 360)
     np.testing.assert_allclose(camera.K[:2], cam.K[:2] * 0.5)
     np.testing.assert_allclose(camera.R, cam.R)
-    assert figures["source"].endswith("cam.json") and "1280x720" in notes[0]
+    assert "1280x720" in notes[0]
     with pytest.raises(RunError, match="another aspect ratio"):
-        camera_for_video(str(tmp_path / "cam.json"), _keypoints(640, 640), 1.75)
+        camera_from_file(tmp_path / "cam.json", 640, 640)
     with pytest.raises(RunError, match="no such file"):
-        camera_for_video(str(tmp_path / "missing.json"), _keypoints(), 1.75)
+        camera_from_file(tmp_path / "missing.json", 640, 360)
+
+
+def test_a_file_with_several_cameras_needs_a_name(tmp_path):
+    from embodied_pose.camera import save_cameras
+
+    a = Camera.look_at([4.0, 0.0, 1.5], [0.0, 0.0, 1.0], 60.0, 640, 360)
+    b = Camera.look_at([0.0, 4.0, 1.5], [0.0, 0.0, 1.0], 60.0, 640, 360)
+    save_cameras({"left": a, "right": b}, tmp_path / "rig.toml")
+    with pytest.raises(RunError, match="2 cameras .*left, right.*--camera-name"):
+        camera_from_file(tmp_path / "rig.toml", 640, 360)
+    camera, _ = camera_from_file(tmp_path / "rig.toml", 640, 360, name="right")
+    np.testing.assert_allclose(camera.center, b.center, atol=1e-6)
+    with pytest.raises(RunError, match="no camera named 'middle'"):
+        camera_from_file(tmp_path / "rig.toml", 640, 360, name="middle")
 
 
 def test_a_video_without_a_person_is_a_clear_error(tmp_path):
@@ -46,7 +77,7 @@ def test_a_video_without_a_person_is_a_clear_error(tmp_path):
     folder.mkdir()
     for i in range(4):
         cv2.imwrite(str(folder / f"{i:03d}.png"), np.full((240, 320, 3), 128, np.uint8))
-    with pytest.raises(RunError, match="a person was found in 0 of 4 frames"):
+    with pytest.raises(RunError, match="a person was found in 0 of 4 frames, but in none with 8"):
         run_video(folder, tmp_path / "out", RunOptions(camera="auto", progress=False), echo=lambda s: None)
 
 
@@ -74,6 +105,7 @@ def test_run_on_real_frames_writes_every_output(tmp_path):
         assert (out / name).is_file(), name
     assert len(list((out / "plots").glob("*.png"))) >= 5
     assert summary.frames == 20 and summary.detected_frames == 20 and not summary.detector_cached
+    assert summary.init_frame == 0 and not summary.frames_without_person
     assert load_camera(out / "camera.json").width == 884
     result = load_result(out / "result.npz")
     assert result.joints.shape == (20, 24, 3)
@@ -82,9 +114,29 @@ def test_run_on_real_frames_writes_every_output(tmp_path):
     assert np.all(result.joints[:, :, 2].min(axis=1) > -0.1)
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["run"]["frames"] == 20 and "ground_pen_freq" in metrics["metrics"]
+    assert {"metrics", "report", "overlay", "scene"} <= set(metrics["run"]["files"])
     # the walker, not the man on the roof: the left-most detected hip stays right of the building
     kp = json.loads((out / "keypoints.json").read_text())["keypoints"]
     hips = np.array([[p[0] for p in frame[23:25]] for frame in kp])
     assert hips.min() > 884 * 0.5
     again = run_video(folder, out, RunOptions(**{**options.__dict__, "renders": False}), echo=lambda s: None)
     assert again.detector_cached
+
+
+def test_metrics_leave_out_the_frames_before_the_estimate_starts(tmp_path):
+    from embodied_pose.body import Body
+    from embodied_pose.body.skeleton import neutral_pose
+    from embodied_pose.result import SequenceResult
+
+    T, start = 10, 4
+    pose = np.repeat(neutral_pose(Body(1.75))[None], T, axis=0)
+    pose[start:, 0] = np.arange(T - start) * 0.04
+    result = SequenceResult(
+        joints=np.zeros((T, 24, 3)), keypoints3d=np.zeros((T, 12, 3)), pose=pose, target_pose=pose.copy(),
+        qpos=np.zeros((T, 0)), failed=np.zeros(T, bool), coasted=np.arange(T) < start,
+        residual_force=np.zeros(T), visible=np.full(T, 12), reprojection_px=np.zeros(T), fps=100.0, fps_input=30.0,
+        body=Body(1.75), init_frame=start)
+    part = estimated_part(result)
+    assert len(part) == T - start and part.init_frame == 0 and not part.coasted.any()
+    np.testing.assert_array_equal(part.pose, pose[start:])
+    assert estimated_part(part) is part

@@ -178,8 +178,11 @@ def load_keypoints(path: str | Path) -> KeypointSequence:
             empty.append(t)
         else:
             arr[t] = got
+    meta = doc.get("meta") or {}
+    if not isinstance(meta, dict):
+        raise KeypointFileError(f"{src}: field 'meta' must be an object, got {type(meta).__name__}")
     try:
         return KeypointSequence(arr, fmt, float(doc["fps"]), int(doc["width"]), int(doc["height"]),
-                                meta=dict(doc.get("meta") or {}), empty_frames=tuple(empty))
+                                meta=dict(meta), empty_frames=tuple(empty))
     except ValueError as exc:
         raise KeypointFileError(f"{src}: {exc}") from exc

@@ -236,10 +236,14 @@ class SceneRenderer:
 
         self._proxy_size = proxy_size
         self._renderers: list[mujoco.Renderer] = []
-        self._view1 = _make_renderer(self.model, *proxy_size)
-        self._renderers.append(self._view1)
-        self._view2 = _make_renderer(self.model, w, h)
-        self._renderers.append(self._view2)
+        try:
+            self._view1 = _make_renderer(self.model, *proxy_size)
+            self._renderers.append(self._view1)
+            self._view2 = _make_renderer(self.model, w, h)
+            self._renderers.append(self._view2)
+        except BaseException:
+            self.close()  # no OpenGL context left behind when the second one fails
+            raise
         self._free = mujoco.MjvCamera()
         self._free.type = mujoco.mjtCamera.mjCAMERA_FREE
         self._free.distance = DISTANCE_PER_HEIGHT * body.height
@@ -251,7 +255,11 @@ class SceneRenderer:
         self.elevated_azimuth_deg = base + AZIMUTH_OFFSET_DEG
         self._free.azimuth = self.elevated_azimuth_deg
         # the first offscreen render of a context comes out with other shadows than every later one: do it now
-        self.render(np.concatenate([body.offsets[0], np.zeros(POSE_DIM - 3)]))
+        try:
+            self.render(np.concatenate([body.offsets[0], np.zeros(POSE_DIM - 3)]))
+        except BaseException:
+            self.close()
+            raise
 
     # ------------------------------------------------------------------ lifecycle
     def close(self) -> None:
