@@ -236,7 +236,8 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
         body = Body(height, mass)
     with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
         result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
-                                   config=EstimatorConfig(physics=physics), init=init_pose, progress=bar.update)
+                                   config=EstimatorConfig(physics=physics), init=init_pose, progress=bar.update,
+                                   keypoint_format=seq.format)
     result.save(out)
     summary = result.summary()
     summary.update(empty_frames=len(seq.empty_frames), frames_with_missing_points=int(bad.any(axis=1).sum()),

@@ -121,7 +121,8 @@ class Estimator:
     """
 
     def __init__(self, camera: Camera, scene: Scene, body: Body, config: EstimatorConfig | None = None, *,
-                 fps: float = 30.0) -> None:
+                 fps: float = 30.0, keypoint_format: str = "ep12") -> None:
+        """keypoint_format: the detector format the 12 keypoints were mapped from (its mid-hip definition)."""
         self.camera, self.scene, self.body = camera, scene, body
         self.config = cfg = config or EstimatorConfig()
         self.fps = float(fps)
@@ -130,7 +131,9 @@ class Estimator:
         prior = None
         if cfg.pose_prior:
             prior = load_pose_prior() if cfg.pose_prior == "default" else load_pose_prior(cfg.pose_prior)
-        self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support, pose_prior=prior)
+        self.keypoint_format = keypoint_format
+        self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support, pose_prior=prior,
+                                               keypoint_format=keypoint_format)
         self.policy = ModelBasedPolicy(cfg.policy)
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
@@ -226,13 +229,14 @@ class Estimator:
 def estimate_sequence(
     keypoints: np.ndarray, camera: Camera, scene: Scene, body: Body, *, fps: float,
     config: EstimatorConfig | None = None, init: str | np.ndarray = "auto",
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, keypoint_format: str = "ep12",
 ) -> SequenceResult:
     """Estimate a whole sequence causally.
 
     keypoints (T, 12, 3) in ep12 order; init "auto" (fit the first usable frame) or a pose (75,) for
     frame 0. Frames before the initialisation frame repeat the initial pose and count as coasted.
-    progress: called with the number of frames done after each frame (e.g. a progress bar's update).
+    progress: called with the number of frames done after each frame (e.g. a progress bar's update);
+    keypoint_format: the detector format the 12 keypoints were mapped from (`KeypointSequence.format`).
     -> SequenceResult
     """
     cfg = config or EstimatorConfig()
@@ -242,13 +246,13 @@ def estimate_sequence(
     T = len(kp)
     if T == 0:
         raise EstimatorError("the keypoint sequence has no frames")
-    est = Estimator(camera, scene, body, cfg, fps=fps)
+    est = Estimator(camera, scene, body, cfg, fps=fps, keypoint_format=keypoint_format)
     if isinstance(init, str):
         if init != "auto":
             raise EstimatorError(f"init must be 'auto' or a pose array, got {init!r}")
         fit = auto_initialise(kp, camera, body, scene, fps=fps, config=cfg.init, mpg_config=cfg.mpg,
                               pose_prior=est.mpg.pose_prior if cfg.init_with_prior else None,
-                              support_height=est.support)
+                              support_height=est.support, keypoint_format=keypoint_format)
         init_pose, start = lift_out_of_support(body, fit.pose, est.support), fit.frame
     else:
         init_pose, start = np.asarray(init, dtype=float), 0

@@ -69,10 +69,11 @@ def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: 
 def auto_initialise(
     keypoints: np.ndarray, camera: Camera, body: Body, scene: Scene | None = None, *, fps: float = 30.0,
     config: InitConfig | None = None, mpg_config: MPGConfig | None = None, support_height=None,
-    pose_prior: PosePrior | None = None,
+    pose_prior: PosePrior | None = None, keypoint_format: str = "ep12",
 ) -> InitResult:
     """Fit the first pose. keypoints (T, 12, 3) of the sequence (only the first usable frame is
-    fitted); pose_prior: a learned joint-rotation prior for the refinement (stage 2). -> InitResult (the
+    fitted); pose_prior: a learned joint-rotation prior for the refinement (stage 2); keypoint_format: the
+    detector format the keypoints came from. -> InitResult (the
     estimator starts at `frame`)"""
     cfg = config or InitConfig()
     kp = np.asarray(keypoints, dtype=float)
@@ -86,13 +87,13 @@ def auto_initialise(
         body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.place_stay_weight, stance_sigma=0.0,
                               unobserved_stay_weight=cfg.place_stay_weight, stay_weight_root=1e-6,
                               max_root_speed=1e4, translation_prior=1e-8, tolerance=1e-5),
-        support_height=support_height,
+        support_height=support_height, keypoint_format=keypoint_format,
     )
     refine = MultiStepProjectionGradient(
         body, camera, replace(base, steps=cfg.refine_steps, stay_weight=cfg.stay_weight, stance_sigma=0.0,
                               stay_weight_root=1e-6,
                               max_root_speed=cfg.refine_shift * fps, translation_prior=1e-8, tolerance=1e-5),
-        support_height=support_height, pose_prior=pose_prior,
+        support_height=support_height, pose_prior=pose_prior, keypoint_format=keypoint_format,
     )
     headings = np.linspace(-np.pi, np.pi, cfg.n_headings, endpoint=False)
     candidates = []

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE
+from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE, keypoint_weights
 from embodied_pose.body.kinematics import check_pose, keypoints_jacobian
 from embodied_pose.body.rotations import axis_angle_to_matrix, left_jacobian, skew
 from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask, neutral_pose
@@ -137,9 +137,10 @@ class MultiStepProjectionGradient:
 
     def __init__(self, body: Body, camera: Camera, config: MPGConfig | None = None,
                  support_height: Callable[[np.ndarray], np.ndarray] | None = None,
-                 pose_prior: PosePrior | None = None) -> None:
+                 pose_prior: PosePrior | None = None, keypoint_format: str = "ep12") -> None:
         """support_height: (N, 3) points -> (N,) height of the surface the point would stand on
-        (default: the floor, z = 0); pose_prior: a learned Gaussian over the joint rotations."""
+        (default: the floor, z = 0); pose_prior: a learned Gaussian over the joint rotations;
+        keypoint_format: the detector format the 12 keypoints came from (its mid-hip definition)."""
         self.body = body
         self.support_height = support_height or (lambda p: np.zeros(p.shape[:-1]))
         self._ankle_height = float(body.rest_joints[7, 2])
@@ -150,6 +151,7 @@ class MultiStepProjectionGradient:
         stay = np.where(unobs[dof_joint], cfg.unobserved_stay_weight, cfg.stay_weight)
         stay[:3] = cfg.stay_weight_root
         self.pose_prior = pose_prior
+        self._keypoint_weights = keypoint_weights(keypoint_format)
         self._prior_H = None
         if pose_prior is not None and cfg.pose_prior_weight > 0:
             self._prior_H = np.zeros((POSE_DIM, POSE_DIM))
@@ -211,7 +213,7 @@ class MultiStepProjectionGradient:
         frame_info: dict = {}
 
         def evaluate(q: np.ndarray, solve_translation: bool):
-            kp, J = keypoints_jacobian(self.body, q)
+            kp, J = keypoints_jacobian(self.body, q, self._keypoint_weights)
             if not frame_info:
                 frame_info["support"] = np.asarray(self.support_height(kp[_ANKLES]), dtype=float)
                 low = int(np.argmin(kp[_ANKLES, 2]))

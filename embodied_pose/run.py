@@ -256,7 +256,7 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     start = time.perf_counter()
     with _bar(opts.progress, len(kp), "estimate") as bar:
         result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=EstimatorConfig(physics=opts.physics),
-                                   init="auto", progress=bar.update)
+                                   init="auto", progress=bar.update, keypoint_format=seq.format)
     seconds["estimate"] = time.perf_counter() - start
     result.save(out / "result.npz")
     files["result"] = "result.npz"

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from embodied_pose.body import Body, joint_positions, keypoint_positions
+from embodied_pose.body import KEYPOINT_WEIGHTS, Body, joint_positions, keypoint_positions
 from embodied_pose.body.rotations import axis_angle_to_matrix
 from embodied_pose.camera import Camera
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient, solve_root_translation, unobserved_joints
@@ -158,3 +158,24 @@ def test_posture_prior_pulls_observed_joints_towards_the_neutral_standing_pose(s
         return float(np.linalg.norm(q[6:] - rest[6:]))
 
     assert distance_to_rest(0.05) < distance_to_rest(0.0) - 0.05
+
+
+def test_a_hips_only_mid_hip_is_read_as_such_and_no_depth_bias_follows():
+    """BlazePose/COCO put the mid-hip between the hips, a few cm below ours: with keypoint_format the MPG
+    fits those observations exactly; read as ours they pull the body off."""
+    from embodied_pose.body.keypoints import keypoint_weights
+
+    body = Body(1.75)
+    camera = Camera.look_at([0.0, -3.0, 1.2], [0.0, 0.0, 0.9], 60.0, 1280, 720)
+    pose = np.zeros(75)
+    pose[:3] = [0.0, 0.0, body.offsets[0, 2]]
+    joints = joint_positions(body, pose)
+    hips_only = keypoint_weights("blazepose33") @ joints
+    assert np.linalg.norm(hips_only[7] - (KEYPOINT_WEIGHTS @ joints)[7]) > 0.01
+    px, _ = camera.project(hips_only)
+    kp = np.concatenate([px, np.ones((12, 1))], axis=1)
+    cfg = MPGConfig(steps=10, upright_sigma=0.0, stance_sigma=0.0, posture_weight=0.0)
+    right = MultiStepProjectionGradient(body, camera, cfg, keypoint_format="blazepose33").increment(pose, kp, 30.0)
+    wrong = MultiStepProjectionGradient(body, camera, cfg).increment(pose, kp, 30.0)
+    assert right.reprojection_px < 0.05 and wrong.reprojection_px > right.reprojection_px + 0.5
+    np.testing.assert_allclose(right.pose[:3], pose[:3], atol=1e-3)

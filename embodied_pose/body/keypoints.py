@@ -37,6 +37,9 @@ def _weights(sources: tuple[tuple[int, ...], ...], n_in: int) -> np.ndarray:
 
 #: (12, 24) keypoints = KEYPOINT_WEIGHTS @ joints
 KEYPOINT_WEIGHTS: np.ndarray = _weights(_SMPL_SOURCES, 24)
+# formats whose mid-hip is the mean of the two hips (no pelvis point)
+_HIPS_ONLY_FORMATS = ("coco17", "body25", "blazepose33")
+_HIP_SOURCES = _SMPL_SOURCES[:7] + ((1, 2),) + _SMPL_SOURCES[8:]
 
 #: source indices in each format for the 12 keypoints, in ep12 order
 FORMAT_SOURCES: dict[str, tuple[tuple[int, ...], ...]] = {
@@ -73,6 +76,13 @@ def canonical_format(name: str) -> str:
         known = ", ".join(sorted(FORMAT_SOURCES) + sorted(FORMAT_ALIASES))
         raise KeypointFormatError(f"unknown keypoint format {name!r}; known formats: {known}")
     return key
+
+
+def keypoint_weights(fmt: str = "ep12") -> np.ndarray:
+    """The (12, 24) joint weights of the 12 keypoints as a detector of format `fmt` places them: the
+    mid-hip of COCO-17, BODY_25 and BlazePose-33 is the mean of the two hips (a few cm below ours), the
+    others use KEYPOINT_WEIGHTS. -> (12, 24)"""
+    return _weights(_HIP_SOURCES, 24) if canonical_format(fmt) in _HIPS_ONLY_FORMATS else KEYPOINT_WEIGHTS
 
 
 def to_ep12(keypoints: np.ndarray, fmt: str) -> np.ndarray:

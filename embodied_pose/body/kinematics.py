@@ -161,12 +161,14 @@ def joints_jacobian(body: Body, pose: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return kin.joints, points_jacobian(pose, kin, np.eye(NUM_JOINTS))
 
 
-def keypoints_jacobian(body: Body, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def keypoints_jacobian(body: Body, pose: np.ndarray, weights: np.ndarray = KEYPOINT_WEIGHTS,
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """Analytic Jacobian of the 12 observation keypoints with respect to the pose vector.
 
-    pose: (..., 75) -> (keypoints (..., 12, 3), J (..., 12, 3, 75))
+    pose: (..., 75); weights (12, 24) the keypoints' joint weights (`keypoint_weights(format)`)
+    -> (keypoints (..., 12, 3), J (..., 12, 3, 75))
     """
     pose = check_pose(pose)
     kin = forward_kinematics(body, pose)
-    kp = keypoints_from_joints(kin.joints)
-    return kp, points_jacobian(pose, kin, KEYPOINT_WEIGHTS)
+    kp = np.einsum("kj,...jc->...kc", weights, kin.joints)
+    return kp, points_jacobian(pose, kin, weights)
