@@ -140,6 +140,8 @@ def main() -> None:
                         help="'' (none), 'default' (the shipped learned CMU prior) or a prior npz")
     parser.add_argument("--pose-prior-weight", type=float, default=MPGConfig().pose_prior_weight)
     parser.add_argument("--init-with-prior", action="store_true", help="the auto-init refinement uses the prior")
+    parser.add_argument("--root-velocity", type=float, default=EstimatorConfig().root_velocity_prediction,
+                        help="MPG start moved on by this fraction of the last root-target step")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -149,7 +151,7 @@ def main() -> None:
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
-                           init_with_prior=args.init_with_prior)
+                           init_with_prior=args.init_with_prior, root_velocity_prediction=args.root_velocity)
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}

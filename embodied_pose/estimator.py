@@ -62,6 +62,8 @@ class EstimatorConfig:
     # where the MPG descent starts (and its stay prior is centred): 0 = the simulated state q_t (the
     # paper's choice), 1 = the previous target q~_t; phi is always relative to the simulated state
     target_continuity: float = 1.0
+    # the MPG's start is moved on by this fraction of the last frame's root-target motion (constant velocity)
+    root_velocity_prediction: float = 0.0
 
     def to_dict(self) -> dict:
         """JSON-ready nested dict."""
@@ -176,6 +178,7 @@ class Estimator:
             joints = forward_kinematics(self.body, pose).joints
         self._state = pose
         self._previous_target = pose.copy()
+        self._root_step = np.zeros(3)
         return self._frame(pose, pose.copy(), joints, False, False, 0.0, 0, float("nan"), {})
 
     def step(self, keypoints: np.ndarray) -> FrameResult:
@@ -186,6 +189,9 @@ class Estimator:
         q = self._state
         a = self.config.target_continuity
         prediction = None if a == 0.0 else (1.0 - a) * q + a * self._previous_target
+        if self.config.root_velocity_prediction and prediction is not None:
+            prediction = prediction.copy()
+            prediction[:3] += self.config.root_velocity_prediction * self._root_step
         start = q if prediction is None else prediction
         cue, cue_confidence = self.heading_cue.cue(start[3:6])
         mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,
@@ -218,6 +224,7 @@ class Estimator:
             joints = forward_kinematics(self.body, pose).joints
         t4 = time.perf_counter()
         self._state = pose
+        self._root_step = np.zeros(3) if failed else target[:3] - self._previous_target[:3]
         self._previous_target = target
         self.heading_cue.push(pose[:2])
         timings = {"mpg": (t1 - t0) * 1e3, "occupancy": (t2 - t1) * 1e3, "policy": (t3 - t2) * 1e3,
