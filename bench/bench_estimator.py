@@ -86,11 +86,12 @@ def speed() -> dict:
     return out
 
 
-def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig) -> dict:
-    """Mean metrics over the walking clips x seeds, physics vs kinematic baseline."""
+def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: tuple[str, ...] = ()) -> dict:
+    """Mean metrics over the walking clips x seeds (only: clip name prefixes, e.g. "07_"), physics vs
+    kinematic baseline."""
     if not SHARED.is_dir():
         raise SystemExit(f"accuracy needs the shared mocap clips in {SHARED}")
-    clips = [c for c in WALKS if (SHARED / f"{c}.bvh").is_file()]
+    clips = [c for c in WALKS if (SHARED / f"{c}.bvh").is_file() and (not only or c.startswith(only))]
     rows: dict[str, list[dict]] = {"embodied (physics)": [], "kinematic baseline": []}
     per_clip = []
     jobs = [(c, s) for c in clips for s in range(seeds)]
@@ -143,6 +144,7 @@ def main() -> None:
     parser.add_argument("--root-velocity", type=float, default=EstimatorConfig().root_velocity_prediction,
                         help="MPG start moved on by this fraction of the last root-target step")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
+    parser.add_argument("--clips", default="", help="comma-separated clip name prefixes to keep (e.g. 07_)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma,
@@ -158,7 +160,8 @@ def main() -> None:
     if args.speed:
         figures["speed"] = speed()
     if args.accuracy:
-        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base)
+        only = tuple(c for c in args.clips.split(",") if c)
+        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base, only)
         figures["accuracy"]["config"] = base.to_dict()
     if args.json:
         write_json(args.json, figures)
