@@ -140,3 +140,11 @@ def test_metrics_leave_out_the_frames_before_the_estimate_starts(tmp_path):
     assert len(part) == T - start and part.init_frame == 0 and not part.coasted.any()
     np.testing.assert_array_equal(part.pose, pose[start:])
     assert estimated_part(part) is part
+
+
+def test_keypoints_beyond_the_frame_edge_are_not_observations():
+    from embodied_pose.run import in_image
+
+    kp = np.array([[[10.0, 10.0, 0.9], [-3.0, 10.0, 0.2], [639.0, 359.0, 0.5], [650.0, 20.0, 0.3],
+                    [np.nan, np.nan, 0.0]]])
+    assert in_image(kp, 640, 360).tolist() == [[True, False, True, False, False]]
