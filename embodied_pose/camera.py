@@ -356,9 +356,7 @@ class Camera:
         pixels: (..., 2) -> (...) bool. A positive margin demands that many pixels of border;
         a negative one accepts pixels just outside. NaN pixels are outside.
         """
-        p = _as_points(pixels, 2, "pixels")
-        u, v = p[..., 0], p[..., 1]
-        return (u >= margin) & (u < self.width - margin) & (v >= margin) & (v < self.height - margin)
+        return pixels_in_image(pixels, self.width, self.height, margin)
 
     # ---- distortion -----------------------------------------------------------------------
 
@@ -546,6 +544,14 @@ class Camera:
 # --------------------------------------------------------------------------------------------
 # file reading helpers
 # --------------------------------------------------------------------------------------------
+
+
+def pixels_in_image(pixels: ArrayLike, width: int, height: int, margin: float = 0.0) -> BoolArray:
+    """Mask of pixels inside a width x height image, ``margin <= u < width - margin`` (same for v); NaN
+    pixels are outside. pixels (..., 2) -> (...) bool"""
+    p = _as_points(pixels, 2, "pixels")
+    u, v = p[..., 0], p[..., 1]
+    return (u >= margin) & (u < width - margin) & (v >= margin) & (v < height - margin)
 
 
 def _build_camera(src: str, **fields: Any) -> Camera:

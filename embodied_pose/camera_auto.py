@@ -80,7 +80,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE
+from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE, keypoints_present
 from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
@@ -264,7 +264,7 @@ class _Observations:
 def _point(kp: np.ndarray, idx: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Mean of ep12 points where all are present. kp (T, 12, 3) -> xy (T, 2) (NaN), confidence (T,) (0)"""
     sel = kp[:, list(idx)]
-    ok = np.all(np.isfinite(sel[..., 0]) & np.isfinite(sel[..., 1]) & (sel[..., 2] >= MISSING_CONFIDENCE), axis=1)
+    ok = np.all(keypoints_present(sel), axis=1)
     xy = np.where(ok[:, None], np.where(ok[:, None, None], sel[..., :2], 0.0).mean(axis=1), np.nan)
     return xy, np.where(ok, sel[..., 2].min(axis=1), 0.0)
 

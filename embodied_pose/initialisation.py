@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from embodied_pose.body.keypoints import MISSING_CONFIDENCE, keypoints_present
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body, neutral_pose
 from embodied_pose.camera import Camera
@@ -57,9 +58,9 @@ class InitResult:
     clearance: float
 
 
-def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: float = 0.1) -> int:
+def first_usable_frame(keypoints: np.ndarray, min_visible: int, min_confidence: float = MISSING_CONFIDENCE) -> int:
     """Index of the first frame with at least `min_visible` visible keypoints. keypoints (T, 12, 3)"""
-    vis = np.all(np.isfinite(keypoints), axis=-1) & (keypoints[..., 2] >= min_confidence)
+    vis = keypoints_present(keypoints, min_confidence)
     good = np.flatnonzero(vis.sum(axis=-1) >= min_visible)
     if not len(good):
         raise InitialisationError(f"no frame has {min_visible} or more visible keypoints to initialise from")

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE, keypoint_weights
+from embodied_pose.body.keypoints import KEYPOINT_WEIGHTS, MISSING_CONFIDENCE, keypoint_weights, keypoints_present
 from embodied_pose.body.kinematics import check_pose, keypoints_jacobian
 from embodied_pose.body.rotations import axis_angle_to_matrix, left_jacobian, skew
 from embodied_pose.body.skeleton import NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask, neutral_pose
@@ -195,7 +195,7 @@ class MultiStepProjectionGradient:
         kp_obs = np.asarray(keypoints, dtype=float)
         if kp_obs.shape != (12, 3):
             raise ValueError(f"MPG keypoints must be (12, 3), got {kp_obs.shape}")
-        visible = np.all(np.isfinite(kp_obs), axis=-1) & (kp_obs[:, 2] >= cfg.min_confidence)
+        visible = keypoints_present(kp_obs, cfg.min_confidence)
         n_vis = int(visible.sum())
         if n_vis < cfg.min_visible:
             return MPGResult(np.zeros(POSE_DIM), q_state, float("nan"), float("nan"), n_vis, 0, True)

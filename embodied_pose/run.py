@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from embodied_pose.body.keypoints import MISSING_CONFIDENCE
+from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.skeleton import Body
-from embodied_pose.camera import Camera, load_cameras, save_camera
+from embodied_pose.camera import Camera, load_cameras, pixels_in_image, save_camera
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
@@ -160,19 +160,6 @@ def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | N
     return auto.camera, {"source": "auto", **auto.to_dict()}, notes
 
 
-def present_keypoints(keypoints: np.ndarray) -> np.ndarray:
-    """Keypoints that are there (finite, confidence >= 0.1). keypoints (T, K, 3) -> (T, K) bool"""
-    kp = np.asarray(keypoints, dtype=float)
-    return np.isfinite(kp[..., :2]).all(axis=-1) & (kp[..., 2] >= MISSING_CONFIDENCE)
-
-
-def in_image(keypoints: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Keypoints inside the image (pixel centres of a width x height image). keypoints (T, K, 3) -> (T, K) bool"""
-    x, y = keypoints[..., 0], keypoints[..., 1]
-    with np.errstate(invalid="ignore"):
-        return (x >= 0) & (x <= width - 1) & (y >= 0) & (y <= height - 1)
-
-
 def estimated_part(result: SequenceResult) -> SequenceResult:
     """The frames the estimator estimated (from its initialisation frame on; the frames before repeat the
     first pose and would dilute every mean). -> SequenceResult of T - init_frame frames"""
@@ -236,12 +223,12 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     detector_fps = seq.meta.get("detector_fps")
     detector_fps = float(detector_fps) if detector_fps is not None else float("nan")
     kp = seq.ep12()
-    outside = present_keypoints(kp) & ~in_image(kp, source.width, source.height)
+    outside = keypoints_present(kp) & ~pixels_in_image(kp[..., :2], source.width, source.height)
     if outside.any():  # a detector's guess of a limb beyond the frame edge: not an observation
         kp[outside] = [np.nan, np.nan, 0.0]
         notes.append(f"{int(outside.sum())} keypoints outside the image in {int(outside.any(axis=1).sum())} frames "
                      "were left out")
-    present = present_keypoints(kp)
+    present = keypoints_present(kp)
     detected = present.any(axis=1)
     need = InitConfig().min_visible
     if not np.any(present.sum(axis=1) >= need):

@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.camera import Camera, load_camera, save_camera
 from embodied_pose.observe.keypoint_file import KeypointSequence
 from embodied_pose.result import load_result
@@ -12,7 +13,6 @@ from embodied_pose.run import (
     RunOptions,
     camera_from_file,
     estimated_part,
-    present_keypoints,
     run_video,
 )
 
@@ -30,7 +30,7 @@ def test_present_keypoints_need_finite_pixels_and_confidence():
     kp = _keypoints().keypoints.copy()
     kp[1, :7, :2] = np.nan
     kp[2, :6, 2] = 0.05
-    assert present_keypoints(kp).sum(axis=1).tolist() == [12, 5, 6]
+    assert keypoints_present(kp).sum(axis=1).tolist() == [12, 5, 6]
 
 
 @pytest.mark.parametrize("bad, match", [
@@ -142,9 +142,8 @@ def test_metrics_leave_out_the_frames_before_the_estimate_starts(tmp_path):
     assert estimated_part(part) is part
 
 
-def test_keypoints_beyond_the_frame_edge_are_not_observations():
-    from embodied_pose.run import in_image
+def test_pixels_beyond_the_frame_edge_are_outside():
+    from embodied_pose.camera import pixels_in_image
 
-    kp = np.array([[[10.0, 10.0, 0.9], [-3.0, 10.0, 0.2], [639.0, 359.0, 0.5], [650.0, 20.0, 0.3],
-                    [np.nan, np.nan, 0.0]]])
-    assert in_image(kp, 640, 360).tolist() == [[True, False, True, False, False]]
+    px = np.array([[[10.0, 10.0], [-3.0, 10.0], [639.0, 359.0], [650.0, 20.0], [np.nan, np.nan]]])
+    assert pixels_in_image(px, 640, 360).tolist() == [[True, False, True, False, False]]

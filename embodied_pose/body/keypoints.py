@@ -78,6 +78,14 @@ def canonical_format(name: str) -> str:
     return key
 
 
+def keypoints_present(keypoints: np.ndarray, min_confidence: float = MISSING_CONFIDENCE) -> np.ndarray:
+    """Which keypoints are there: finite x, y and a confidence of at least `min_confidence` (a NaN
+    confidence counts as missing). keypoints (..., 3) -> (...) bool"""
+    kp = np.asarray(keypoints, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(kp[..., 0]) & np.isfinite(kp[..., 1]) & (kp[..., 2] >= min_confidence)
+
+
 def keypoint_weights(fmt: str = "ep12") -> np.ndarray:
     """The (12, 24) joint weights of the 12 keypoints as a detector of format `fmt` places them: the
     mid-hip of COCO-17, BODY_25 and BlazePose-33 is the mean of the two hips (a few cm below ours), the

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from embodied_pose.body.keypoints import FORMAT_SIZES, MISSING_CONFIDENCE, canonical_format, to_ep12
+from embodied_pose.body.keypoints import FORMAT_SIZES, canonical_format, keypoints_present, to_ep12
 
 
 class KeypointFileError(ValueError):
@@ -75,7 +75,7 @@ class KeypointSequence:
 
     def visible(self) -> np.ndarray:
         """Mask of present points (finite and confidence >= 0.1). -> (T, K) bool"""
-        return np.isfinite(self.keypoints[..., 0]) & (self.keypoints[..., 2] >= MISSING_CONFIDENCE)
+        return keypoints_present(self.keypoints)
 
 
 def _json_number(value: float) -> float | None:

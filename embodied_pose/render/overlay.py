@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Protocol
 import cv2
 import numpy as np
 
-from embodied_pose.body.keypoints import MISSING_CONFIDENCE, NUM_KEYPOINTS
+from embodied_pose.body.keypoints import NUM_KEYPOINTS, keypoints_present
 from embodied_pose.body.kinematics import PoseError, check_pose, forward_kinematics
 from embodied_pose.body.skeleton import NUM_JOINTS, POSE_DIM, Body
 from embodied_pose.body.surface import capsules_world
@@ -221,7 +221,7 @@ def _draw_body(out: np.ndarray, camera: Camera, body: Body, pose: np.ndarray, co
 def _draw_keypoints(out: np.ndarray, keypoints: np.ndarray) -> None:
     """Draw the present ep12 keypoints and the skeleton lines between them on `out`, in place."""
     h, w = out.shape[:2]
-    present = np.isfinite(keypoints[:, :2]).all(axis=1) & (keypoints[:, 2] >= MISSING_CONFIDENCE)
+    present = keypoints_present(keypoints)
     # keep coordinates in a range OpenCV's fixed-point drawing accepts; far-off points are off-image anyway
     xy = np.clip(np.nan_to_num(keypoints[:, :2]), -4.0 * (w + h), 5.0 * (w + h))
     line = max(2, int(round(min(h, w) / 360.0)))
