@@ -85,6 +85,7 @@ from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
 from embodied_pose.json_output import json_ready
+from embodied_pose.motion.resample import gaussian_smooth
 from embodied_pose.observe.keypoint_file import KeypointSequence
 
 DEFAULT_FOV_DEG = 60.0
@@ -540,11 +541,7 @@ def _walking_direction(frames: np.ndarray, a: np.ndarray, fps: float, smooth_s: 
         return np.zeros_like(pos)
     t = np.arange(frames[0], frames[-1] + 1)
     track = np.stack([np.interp(t, frames, pos[:, k]) for k in range(2)], axis=1)
-    sigma = max(smooth_s * fps, 1e-3)
-    half = int(math.ceil(3.0 * sigma))
-    kernel = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma) ** 2)
-    padded = np.pad(track, ((half, half), (0, 0)), mode="edge")
-    smooth = np.stack([np.convolve(padded[:, k], kernel / kernel.sum(), mode="valid") for k in range(2)], axis=1)
+    smooth = gaussian_smooth(track, smooth_s * fps, ends="edge")
     vel = (np.gradient(smooth, axis=0) * fps)[frames - frames[0]]
     speed = np.linalg.norm(vel, axis=1)
     return np.where((speed >= min_speed)[:, None], vel / np.maximum(speed, 1e-9)[:, None], 0.0)

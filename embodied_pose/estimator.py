@@ -101,11 +101,12 @@ def _support_height(compiled: CompiledScene) -> Callable[[np.ndarray], np.ndarra
     return support
 
 
-def lift_out_of_support(body: Body, pose: np.ndarray, support: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+def lift_out_of_support(body: Body, pose: np.ndarray, support: Callable[[np.ndarray], np.ndarray],
+                        joints: np.ndarray | None = None) -> np.ndarray:
     """The pose lifted so that no ankle or foot joint is below its rest height over the support under it
-    (the simulation must not start inside the floor). pose (75,); support: points (N, 3) -> heights (N,)
-    -> (75,)"""
-    feet = forward_kinematics(body, pose).joints[_FOOT_JOINTS]
+    (the simulation must not start inside the floor). pose (75,); support: points (N, 3) -> heights (N,);
+    joints (24, 3) the pose's joints when already known. -> (75,)"""
+    feet = (forward_kinematics(body, pose).joints if joints is None else joints)[_FOOT_JOINTS]
     floor = support(feet) + body.rest_joints[_FOOT_JOINTS, 2]
     lift = float(np.max(floor - feet[:, 2]))
     if lift <= 0.0:
@@ -213,7 +214,7 @@ class Estimator:
             target_joints = forward_kinematics(self.body, target).joints
             if np.mean(np.linalg.norm(joints - target_joints, axis=-1)) > self.config.balance_threshold:
                 failed = True
-                target = lift_out_of_support(self.body, target, self.support)
+                target = lift_out_of_support(self.body, target, self.support, target_joints)
                 self.sim.reset(target, previous_pose=self._previous_target)
                 self.controller.reset()
                 self.policy.reset()

@@ -1,4 +1,4 @@
-"""Resampling of motion data in time: linear for positions, slerp for rotations.
+"""Resampling of motion data in time: linear for positions, slerp for rotations; Gaussian smoothing.
 
 A clip with T frames at ``fps_in`` covers the times ``k / fps_in``, k = 0..T-1. Resampling evaluates
 it at new times (usually ``start + k / fps_out`` up to the last source time): positions are
@@ -14,7 +14,8 @@ import numpy as np
 
 from embodied_pose.body.rotations import axis_angle_to_quaternion, quaternion_to_axis_angle
 
-__all__ = ["MAX_FPS_OUT", "check_fps_out", "sample_times", "resample_linear", "resample_axis_angle", "slerp"]
+__all__ = ["MAX_FPS_OUT", "check_fps_out", "sample_times", "resample_linear", "resample_axis_angle", "slerp",
+           "gaussian_smooth"]
 
 MAX_FPS_OUT = 1000.0
 """Highest output frame rate (frames per second) a resampling may produce."""
@@ -92,3 +93,25 @@ def resample_axis_angle(aa: np.ndarray, fps_in: float, times: np.ndarray) -> np.
     q = axis_angle_to_quaternion(aa)
     u = u.reshape((-1,) + (1,) * (aa.ndim - 2))
     return quaternion_to_axis_angle(slerp(q[i0], q[i1], np.broadcast_to(u, q[i0].shape[:-1])))
+
+
+def gaussian_smooth(values: np.ndarray, sigma: float, ends: str = "edge") -> np.ndarray:
+    """Values smoothed along time (axis 0) by a normalised Gaussian of `sigma` frames (cut at 3 sigma).
+
+    ends: how the sequence continues beyond its ends, "edge" (the end values repeat) or "odd" (odd
+    reflection: a steady motion continues in a straight line, so the ends do not lag).
+    values (T, D) -> (T, D); unchanged when the kernel is narrower than one frame or T < 2.
+    """
+    x = np.asarray(values, dtype=float)
+    if ends not in ("edge", "odd"):
+        raise ValueError(f"ends must be 'edge' or 'odd', got {ends!r}")
+    radius = int(math.ceil(3.0 * sigma)) if sigma > 0 else 0
+    if radius < 1 or len(x) < 2:
+        return x.copy()
+    kernel = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    if ends == "edge":
+        padded = np.pad(x, ((radius, radius), (0, 0)), mode="edge")
+    else:
+        padded = np.pad(x, ((radius, radius), (0, 0)), mode="reflect", reflect_type="odd")
+    return np.stack([np.convolve(padded[:, c], kernel, mode="valid") for c in range(x.shape[1])], axis=1)

@@ -47,6 +47,7 @@ from embodied_pose.body.skeleton import POSE_DIM, Body
 from embodied_pose.camera import Camera
 from embodied_pose.humanoid.mjcf import build_humanoid_xml, humanoid_indices
 from embodied_pose.humanoid.qpos import pose_to_qpos
+from embodied_pose.motion.resample import gaussian_smooth
 from embodied_pose.render.overlay import FAILED_COLOR, TEXT_COLOR, draw_text
 from embodied_pose.scene.mujoco_scene import assemble_model_xml
 from embodied_pose.scene.primitives import Scene
@@ -117,14 +118,7 @@ def follow_targets(pose: np.ndarray, fps: float, height: float, *, sigma_s: floa
     pose = np.asarray(pose, dtype=float)
     if pose.ndim != 2 or pose.shape[1] != POSE_DIM:
         raise SceneViewError(f"pose: expected shape (T, {POSE_DIM}), got {pose.shape}")
-    xy = pose[:, :2]
-    sigma = max(float(sigma_s) * float(fps), 1e-6)
-    radius = int(math.ceil(3.0 * sigma))
-    if radius >= 1 and len(xy) > 1:
-        k = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma) ** 2)
-        k /= k.sum()
-        padded = np.pad(xy, ((radius, radius), (0, 0)), mode="reflect", reflect_type="odd")
-        xy = np.stack([np.convolve(padded[:, c], k, mode="valid") for c in range(2)], axis=1)
+    xy = gaussian_smooth(pose[:, :2], float(sigma_s) * float(fps), ends="odd")
     return np.column_stack([xy, np.full(len(xy), TARGET_HEIGHT_PER_HEIGHT * float(height))])
 
 
