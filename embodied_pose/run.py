@@ -266,9 +266,9 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     if coasted_after:
         notes.append(f"the body coasted (too few keypoints to steer it) through {coasted_after} frames after the start")
 
-    estimated = estimated_part(result)
     series = plausibility_series(result, scene)
-    metrics = plausibility_metrics(estimated, scene)
+    start = result.init_frame  # the metrics cover the estimated frames, the plots the whole timeline
+    metrics = plausibility_metrics(estimated_part(result), scene, series={k: v[start:] for k, v in series.items()})
     summary = RunSummary(
         frames=len(kp), detected_frames=int(detected.sum()), frames_without_person=without,
         init_frame=result.init_frame, coasted_frames=int(result.coasted.sum()),

@@ -381,3 +381,19 @@ def test_evaluate_accepts_a_scene_and_ignores_its_floor():
     ball = primitives.Scene((primitives.Sphere(center=tuple(joints[0, 0]), radius=0.3),))
     res = evaluate(joints, joints, fps=30.0, body=body, pred_pose=pose, scene_sdf=ball)
     assert res["scene_pen_freq"] == 1.0 and res["scene_pen_mm"] > 250.0
+
+
+def test_evaluate_without_ground_truth_gives_the_plausibility_figures_and_nan_errors():
+    from embodied_pose.body import Body, joint_positions
+    from embodied_pose.body.skeleton import neutral_pose
+    from embodied_pose.metrics import evaluate
+
+    body = Body(1.75)
+    pose = np.repeat(neutral_pose(body)[None], 12, axis=0)
+    pose[:, 0] = np.arange(12) * 0.04
+    joints = joint_positions(body, pose)
+    alone = evaluate(joints, None, fps=30.0, body=body, pred_pose=pose, failed=np.zeros(12, bool))
+    with_gt = evaluate(joints, joints + 0.01, fps=30.0, body=body, pred_pose=pose, failed=np.zeros(12, bool))
+    assert np.isnan(alone["MPJPE"]) and np.isnan(alone["accel_err"]) and np.isfinite(with_gt["MPJPE"])
+    for name in ("accel", "foot_skate_mm", "ground_pen_freq", "ground_pen_mm", "SR", "SR_frames", "frames"):
+        assert alone[name] == with_gt[name], name

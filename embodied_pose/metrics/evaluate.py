@@ -94,7 +94,7 @@ def _resolve_scene_sdf(scene_sdf: Any) -> Callable[[np.ndarray], np.ndarray] | N
 
 def evaluate(
     pred_joints: np.ndarray,
-    gt_joints: np.ndarray,
+    gt_joints: np.ndarray | None,
     *,
     fps: float,
     body: Body,
@@ -109,7 +109,8 @@ def evaluate(
 ) -> dict[str, float]:
     """All metrics of one sequence as one flat dict (names and units in METRIC_UNITS).
 
-    pred_joints, gt_joints: (T, 24, 3) metres, world frame, z up, floor z = 0; fps: frames per
+    pred_joints, gt_joints: (T, 24, 3) metres, world frame, z up, floor z = 0 (gt_joints None: only the
+    metrics that need no ground truth, the others NaN); fps: frames per
     second (kept for per-second variants; the reported units are per frame); body: the predicted
     body (surface capsules, contact heights); pred_pose: (T, 75) the predicted poses, needed for the
     surface metrics (penetration, ACD); scene_sdf: the scene's SDF *without* the floor, a callable
@@ -121,7 +122,8 @@ def evaluate(
     -> dict[str, float]
     """
     pred = np.asarray(pred_joints, dtype=float)
-    gt = np.asarray(gt_joints, dtype=float)
+    has_gt = gt_joints is not None
+    gt = np.asarray(gt_joints, dtype=float) if has_gt else pred
     wrong = [name for name, a in (("pred_joints", pred), ("gt_joints", gt)) if a.ndim != 3 or a.shape[1:] != (24, 3)]
     if wrong or pred.shape != gt.shape:
         if wrong:
@@ -144,21 +146,22 @@ def evaluate(
     out["frames"] = float(valid.sum())
     out["frames_skipped"] = float(T - valid.sum())
 
-    # joint errors on the evaluated frames
-    p, g = pred[valid], gt[valid]
-    kp_p, kp_g = keypoints_from_joints(p), keypoints_from_joints(g)
-    out["MPJPE"] = mpjpe(kp_p, kp_g, root=ROOT_KEYPOINT).mean
-    out["PA-MPJPE"] = pa_mpjpe(kp_p, kp_g).mean
-    out["A-MPJPE"] = a_mpjpe(kp_p, kp_g).mean
-    out["MPJPE-24"] = mpjpe(p, g, root=ROOT_JOINT).mean
-    out["PA-MPJPE-24"] = pa_mpjpe(p, g).mean
-    out["A-MPJPE-24"] = a_mpjpe(p, g).mean
+    if has_gt:  # joint errors on the evaluated frames
+        p, g = pred[valid], gt[valid]
+        kp_p, kp_g = keypoints_from_joints(p), keypoints_from_joints(g)
+        out["MPJPE"] = mpjpe(kp_p, kp_g, root=ROOT_KEYPOINT).mean
+        out["PA-MPJPE"] = pa_mpjpe(kp_p, kp_g).mean
+        out["A-MPJPE"] = a_mpjpe(kp_p, kp_g).mean
+        out["MPJPE-24"] = mpjpe(p, g, root=ROOT_JOINT).mean
+        out["PA-MPJPE-24"] = pa_mpjpe(p, g).mean
+        out["A-MPJPE-24"] = a_mpjpe(p, g).mean
 
     # smoothness and contact on the full timeline with skipped frames as NaN (no bridging)
     pred_nan = np.where(valid[:, None, None], pred, np.nan)
     gt_nan = np.where(valid[:, None, None], gt, np.nan)
     out["accel"] = acceleration(pred_nan).mean
-    out["accel_err"] = acceleration_error(pred_nan, gt_nan).mean
+    if has_gt:
+        out["accel_err"] = acceleration_error(pred_nan, gt_nan).mean
     if contact_height is None:
         contact_height = contact_heights(body)
     skate = foot_skating(pred_nan, fps, contact_height)

@@ -216,8 +216,7 @@ def plausibility_metrics(
     joints, pose, valid = _checked(result)
     if series is None:
         series = plausibility_series(result, scene, n_surface_per_capsule=n_surface_per_capsule)
-    # evaluate() against the estimate itself: its ground-truth-free metrics do not look at gt_joints
-    full = evaluate(joints, joints, fps=float(result.fps_input), body=result.body, pred_pose=pose, scene_sdf=scene,
+    full = evaluate(joints, None, fps=float(result.fps_input), body=result.body, pred_pose=pose, scene_sdf=scene,
                     failed=np.asarray(result.failed, dtype=bool), residual_force=_residual_force(result),
                     penetration_threshold=penetration_threshold, n_surface_per_capsule=n_surface_per_capsule)
     contact = (series["left_foot_contact"] | series["right_foot_contact"])[valid]
