@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.body.skeleton import POSE_DIM
+from embodied_pose.motion.motion import MotionError, require_npz
 
 PRIOR_FORMAT = "embodied-pose-pose-prior"
 ROTATION_DIMS = POSE_DIM - 6  # 69: the 23 local joint axis-angles
@@ -73,12 +74,11 @@ def fit_pose_prior(poses: np.ndarray, *, shrinkage: float = 0.01, clips: tuple[s
 def load_pose_prior(path: str | Path = DEFAULT_PRIOR_PATH) -> PosePrior:
     """Read a prior npz (default: the shipped CMU prior). -> PosePrior"""
     path = Path(path)
-    if not path.is_file():
-        raise PosePriorError(f"{path}: no such pose prior file")
     try:
+        require_npz(path, "pose prior npz", written_by="scripts/train_pose_prior.py")
         data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise PosePriorError(f"{path}: not an npz file ({exc})") from None
+    except (OSError, ValueError) as exc:  # MotionError is a ValueError
+        raise PosePriorError(str(exc) if isinstance(exc, MotionError) else f"{path}: not an npz file ({exc})") from None
     with data:
         if "format" not in data or str(data["format"]) != PRIOR_FORMAT:
             raise PosePriorError(f"{path}: field 'format' must be {PRIOR_FORMAT!r}")

@@ -109,15 +109,16 @@ def body_from_npz(data: dict | np.lib.npyio.NpzFile, path: str | Path) -> Body:
         raise MotionError(f"{path}: {exc}") from exc
 
 
-def require_npz(path: str | Path, what: str = "npz file") -> None:
-    """Raise MotionError unless `path` exists and starts like an npz (zip) archive."""
+def require_npz(path: str | Path, what: str = "npz file", written_by: str = "`embodied-pose retarget`") -> None:
+    """Raise MotionError unless `path` exists and starts like an npz (zip) archive (the message names
+    what was expected and what writes it)."""
     path = Path(path)
     if not path.is_file():
         raise MotionError(f"{path}: no such {what}")
     with path.open("rb") as fh:
         magic = fh.read(4)
     if magic != b"PK\x03\x04":
-        raise MotionError(f"{path}: not an npz archive (expected a {what}, e.g. written by `embodied-pose retarget`)")
+        raise MotionError(f"{path}: not an npz archive (expected a {what}, e.g. written by {written_by})")
 
 
 def load_motion(path: str | Path) -> Motion:
