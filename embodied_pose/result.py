@@ -18,7 +18,7 @@ Result npz fields (T frames):
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +52,16 @@ class SequenceResult:
 
     def __len__(self) -> int:
         return len(self.pose)
+
+    def estimated(self) -> SequenceResult:
+        """The frames the estimator estimated, from `init_frame` on (the frames before repeat the first
+        pose and would dilute every mean). -> SequenceResult of len(self) - init_frame frames"""
+        s = self.init_frame
+        if s == 0:
+            return self
+        arrays = {f.name: getattr(self, f.name)[s:] for f in fields(self)
+                  if isinstance(getattr(self, f.name), np.ndarray)}
+        return replace(self, **arrays, init_frame=0)
 
     def summary(self) -> dict[str, float]:
         """Counts and rates for display."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +27,6 @@ from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
 from embodied_pose.observe.keypoint_file import KeypointSequence
-from embodied_pose.result import SequenceResult
 from embodied_pose.scene import Scene, load_scene
 
 # Fewer frames than this and a run has nothing to estimate.
@@ -160,17 +159,6 @@ def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | N
     return auto.camera, {"source": "auto", **auto.to_dict()}, notes
 
 
-def estimated_part(result: SequenceResult) -> SequenceResult:
-    """The frames the estimator estimated (from its initialisation frame on; the frames before repeat the
-    first pose and would dilute every mean). -> SequenceResult of T - init_frame frames"""
-    s = result.init_frame
-    if s == 0:
-        return result
-    arrays = {f.name: getattr(result, f.name)[s:] for f in fields(result)
-              if isinstance(getattr(result, f.name), np.ndarray)}
-    return replace(result, **arrays, init_frame=0)
-
-
 # Files a run writes; a re-run into the same folder removes the old ones first (keypoints.json stays: it
 # is the detection cache and checks itself).
 OUTPUT_FILES = ("camera.json", "camera_auto.json", "result.npz", "metrics.json", "overlay.mp4", "scene.mp4",
@@ -268,7 +256,7 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
 
     series = plausibility_series(result, scene)
     start = result.init_frame  # the metrics cover the estimated frames, the plots the whole timeline
-    metrics = plausibility_metrics(estimated_part(result), scene, series={k: v[start:] for k, v in series.items()})
+    metrics = plausibility_metrics(result.estimated(), scene, series={k: v[start:] for k, v in series.items()})
     summary = RunSummary(
         frames=len(kp), detected_frames=int(detected.sum()), frames_without_person=without,
         init_frame=result.init_frame, coasted_frames=int(result.coasted.sum()),
