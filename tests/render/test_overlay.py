@@ -11,6 +11,7 @@ from embodied_pose.camera import Camera
 from embodied_pose.observe.keypoint_file import KeypointSequence
 from embodied_pose.render.overlay import OverlayError, draw_overlay, write_overlay_video
 from embodied_pose.result import SequenceResult
+from embodied_pose.video.frames import open_frames
 
 W, H = 640, 480
 GREY = 100
@@ -197,15 +198,10 @@ def test_write_overlay_video_round_trips(setup, tmp_path):
     kps = KeypointSequence(np.concatenate([kp_px, np.ones((T, 12, 1))], axis=-1), "ep12", 10.0, W, H)
     path = write_overlay_video(tmp_path / "overlay.mp4", source, camera, _result(body, poses, failed), kps,
                                progress=False)
-    cap = cv2.VideoCapture(str(path))
-    back = []
-    while True:
-        ok, bgr = cap.read()
-        if not ok:
-            break
-        back.append(bgr[..., ::-1])
+    video = open_frames(path)
+    back = list(video.frames())
     assert len(back) == T and back[0].shape == (H, W, 3)
-    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(10.0)
+    assert video.fps == pytest.approx(10.0)
     for t in (0, 4):
         head, _ = camera.project(joint_positions(body, poses[t])[15] + [0.0, 0.0, 0.04])  # no keypoint line there
         u, v = head.astype(int)

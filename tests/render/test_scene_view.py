@@ -14,6 +14,7 @@ from embodied_pose.humanoid.qpos import pose_to_qpos
 from embodied_pose.render.scene_view import SceneRenderer, SceneViewError, follow_targets, render_scene_video
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.builtin import builtin_scene
+from embodied_pose.video.frames import open_frames
 
 W, H = 320, 240
 
@@ -123,16 +124,11 @@ def test_render_scene_video_round_trips_kinematic_result(world, tmp_path):
         reprojection_px=np.zeros(T), fps=100.0, fps_input=10.0, body=body,
     )
     path = render_scene_video(tmp_path / "scene.mp4", result, scene, camera, view_height=120, progress=False)
-    cap = cv2.VideoCapture(str(path))
-    frames = []
-    while True:
-        ok, bgr = cap.read()
-        if not ok:
-            break
-        frames.append(bgr[..., ::-1])
+    video = open_frames(path)
+    frames = list(video.frames())
     assert len(frames) == T
     assert frames[0].shape == (120, 2 * 160, 3)
-    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(10.0)
+    assert video.fps == pytest.approx(10.0)
 
 
 def test_bad_inputs_raise_scene_view_errors(world):

@@ -2,11 +2,11 @@
 
 import subprocess
 
-import cv2
 import imageio_ffmpeg
 import numpy as np
 import pytest
 
+from embodied_pose.video.frames import open_frames
 from embodied_pose.video.writer import Mp4Writer, VideoWriteError, even_frame
 
 
@@ -21,17 +21,8 @@ def _frames(n: int, width: int, height: int) -> list[np.ndarray]:
 
 
 def _read_back(path) -> tuple[list[np.ndarray], float]:
-    cap = cv2.VideoCapture(str(path))
-    assert cap.isOpened()
-    fps = cap.get(cv2.CAP_PROP_FPS)
-    out = []
-    while True:
-        ok, bgr = cap.read()
-        if not ok:
-            break
-        out.append(bgr[..., ::-1])
-    cap.release()
-    return out, fps
+    video = open_frames(path)  # the project's own reader (OpenCV underneath)
+    return list(video.frames()), video.fps
 
 
 def _stream_info(path) -> str:
