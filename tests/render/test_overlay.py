@@ -158,19 +158,6 @@ def test_bad_inputs_raise_overlay_errors(setup):
         draw_overlay(_frame(), camera, body, None, np.zeros((17, 3)))
 
 
-class _ImageFolderFrames:
-    """The frames of a folder of PNG files written by this test (what FrameSource gives for image folders)."""
-
-    def __init__(self, folder, fps: float) -> None:
-        self.paths = sorted(folder.glob("*.png"))
-        self.fps = fps
-        self.height, self.width = cv2.imread(str(self.paths[0])).shape[:2]
-
-    def frames(self, start=0, stop=None):
-        for p in self.paths[start:stop]:
-            yield cv2.imread(str(p))[..., ::-1]
-
-
 def _result(body: Body, poses: np.ndarray, failed: np.ndarray) -> SequenceResult:
     T = len(poses)
     joints = joint_positions(body, poses)
@@ -190,7 +177,7 @@ def test_write_overlay_video_round_trips(setup, tmp_path):
     for t in range(T):
         img = np.clip(GREY + rng.normal(0, 3, (H, W, 3)), 0, 255).astype(np.uint8)
         cv2.imwrite(str(folder / f"frame_{t:03d}.png"), img)
-    source = _ImageFolderFrames(folder, fps=10.0)
+    source = open_frames(folder, fps=10.0)
     poses = np.stack([_pose(body, x=0.5, y=-0.3 + 0.15 * t) for t in range(T)])
     failed = np.zeros(T, bool)
     failed[3] = True
@@ -215,12 +202,12 @@ def test_write_overlay_video_refuses_mismatched_inputs(setup, tmp_path):
     folder = tmp_path / "frames"
     folder.mkdir()
     cv2.imwrite(str(folder / "a.png"), np.zeros((240, 320, 3), np.uint8))
-    source = _ImageFolderFrames(folder, fps=10.0)
+    source = open_frames(folder, fps=10.0)
     result = _result(body, pose[None], np.zeros(1, bool))
     with pytest.raises(OverlayError, match="the video is 320x240 but the camera's image is 640x480"):
         write_overlay_video(tmp_path / "o.mp4", source, camera, result, None, progress=False)
     cv2.imwrite(str(folder / "a.png"), np.zeros((H, W, 3), np.uint8))
-    source = _ImageFolderFrames(folder, fps=10.0)
+    source = open_frames(folder, fps=10.0)
     kps = KeypointSequence(np.zeros((2, 12, 3)), "ep12", 10.0, W, H)
     with pytest.raises(OverlayError, match="keypoints: 2 frames, but the result has 1"):
         write_overlay_video(tmp_path / "o.mp4", source, camera, result, kps, progress=False)
