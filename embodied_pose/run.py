@@ -149,9 +149,7 @@ def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | N
     from embodied_pose.camera_auto import estimate_camera
 
     auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg)
-    notes = [f"camera estimated from the person (assumed {height:.2f} m tall): height "
-             f"{auto.camera_height:.2f} m, pitch {auto.pitch_deg:.1f} deg, roll {auto.roll_deg:.1f} deg, "
-             f"focal {auto.focal_px:.0f} px ({auto.focal_source}) from {auto.frames_used} frames"]
+    notes = [f"{auto.summary()} (the person assumed {height:.2f} m tall)"]
     height_std = float(auto.std.get("camera_height", 0.0))
     if height_std > AUTO_CAMERA_UNCERTAIN_M:
         notes.append(f"the auto camera is uncertain (height +- {height_std:.2f} m): a walk across the image at a "
