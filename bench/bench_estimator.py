@@ -37,6 +37,7 @@ from embodied_pose.motion.retarget import retarget_file
 from embodied_pose.mpg import MPGConfig
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
+from embodied_pose.root_kalman import RootKalmanConfig
 from embodied_pose.scene import builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
@@ -71,13 +72,13 @@ def run(motion: Motion, scene_name: str, seed: int, physics: bool, base: Estimat
     return m, res
 
 
-def speed() -> dict:
+def speed(base: EstimatorConfig | None = None) -> dict:
     """Frames per second and ms per stage on the 30 s clip, physics on and off."""
     walk = place_in_scene(thirty_second_walk(), builtin_scene("office"))
     out = {}
     for physics in (True, False):
         start = time.perf_counter()
-        m, res = run(walk, "office", 0, physics)
+        m, res = run(walk, "office", 0, physics, base)
         name = "physics" if physics else "kinematic"
         out[name] = {"fps": res.fps, "frames": len(res), "wall_s": time.perf_counter() - start,
                      "ms_per_stage": res.timings_ms, "A-MPJPE": m["A-MPJPE"], "MPJPE": m["MPJPE"]}
@@ -131,6 +132,16 @@ def main() -> None:
     parser.add_argument("--root-beta", type=float, default=PolicyConfig().root_beta)
     parser.add_argument("--max-force", type=float, default=ControllerConfig().max_force,
                         help="bound of the residual root force (fraction of body weight)")
+    parser.add_argument("--max-torque", type=float, default=ControllerConfig().max_torque,
+                        help="bound of the residual root torque (fraction of m g h)")
+    parser.add_argument("--no-root-filter", action="store_true", help="switch off the root Kalman filter")
+    parser.add_argument("--keypoint-sigma", type=float, default=RootKalmanConfig().keypoint_sigma_px,
+                        help="root filter: 2D error of one keypoint (px)")
+    parser.add_argument("--acceleration-sigma", type=float, default=RootKalmanConfig().acceleration_sigma,
+                        help="root filter: white acceleration per axis (m/s^2)")
+    parser.add_argument("--warmup", type=float, default=EstimatorConfig().physics_warmup_s,
+                        help="seconds after the start that run kinematically before the simulation starts")
+    parser.add_argument("--no-lift-targets", action="store_true", help="leave sunk targets in the floor")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
                         help="MPG stance-ankle anchor (m per px; 0 = off)")
     parser.add_argument("--posture", type=float, default=MPGConfig().posture_weight,
@@ -151,14 +162,18 @@ def main() -> None:
                     pose_prior_weight=args.pose_prior_weight)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
-                           controller=replace(ControllerConfig(), max_force=args.max_force),
+                           controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque),
+                           root_filter=RootKalmanConfig(enabled=not args.no_root_filter,
+                                                        keypoint_sigma_px=args.keypoint_sigma,
+                                                        acceleration_sigma=args.acceleration_sigma),
+                           physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
                            init_with_prior=args.init_with_prior, root_velocity_prediction=args.root_velocity)
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}
     if args.speed:
-        figures["speed"] = speed()
+        figures["speed"] = speed(base)
     if args.accuracy:
         only = tuple(c for c in args.clips.split(",") if c)
         figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base, only)

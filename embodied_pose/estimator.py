@@ -25,11 +25,13 @@ from embodied_pose.camera import Camera
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
+from embodied_pose.humanoid.qpos import poses_to_qvel
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
 from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
+from embodied_pose.root_kalman import RootKalmanConfig, RootKalmanFilter
 from embodied_pose.scene.occupancy import occupancy_grid
 from embodied_pose.scene.primitives import Scene
 from embodied_pose.scene.sdf import CompiledScene, compile_scene, scene_sdf
@@ -51,6 +53,7 @@ class EstimatorConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
+    root_filter: RootKalmanConfig = field(default_factory=RootKalmanConfig)
     physics: bool = True
     occupancy: bool = True
     # the learned pose prior in the MPG: "" = none (the posture pull towards standing), "default" = the
@@ -64,6 +67,12 @@ class EstimatorConfig:
     target_continuity: float = 1.0
     # the MPG's start is moved on by this fraction of the last frame's root-target motion (constant velocity)
     root_velocity_prediction: float = 0.0
+    # seconds after `reset` that run kinematically (the state is the target) before the simulation starts at
+    # the target with the root filter's velocity: a body started at rest lags a walking target by its stride
+    physics_warmup_s: float = 0.3
+    # every target is lifted so that no ankle or toe is inside the floor or furniture it stands on: a sunk
+    # target makes the controller pull the standing body into the floor (weight support withdrawn)
+    lift_targets: bool = True
 
     def to_dict(self) -> dict:
         """JSON-ready nested dict."""
@@ -139,6 +148,7 @@ class Estimator:
                                                keypoint_format=keypoint_format)
         self.policy = ModelBasedPolicy(cfg.policy)
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
+        self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
         self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None
@@ -170,6 +180,8 @@ class Estimator:
         self.check_in_front(pose)
         self.policy.reset()
         self.heading_cue.reset(pose[:2])
+        if self.root_filter is not None:
+            self.root_filter.reset(pose[:3])
         if self.sim is not None:
             self.sim.reset(pose)
             self.controller.reset()
@@ -180,7 +192,29 @@ class Estimator:
         self._state = pose
         self._previous_target = pose.copy()
         self._root_step = np.zeros(3)
+        self._warmup_left = round(self.config.physics_warmup_s * self.fps) if self.sim is not None else 0
         return self._frame(pose, pose.copy(), joints, False, False, 0.0, 0, float("nan"), {})
+
+    def _lifted(self, target: np.ndarray, target_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The target (75,) and its joints (24, 3) lifted out of the support (`lift_out_of_support`)."""
+        lifted = lift_out_of_support(self.body, target, self.support, target_joints)
+        return lifted, target_joints + (lifted[:3] - target[:3])
+
+    def _restart(self, target: np.ndarray, target_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Restart the simulation at the target (75,) lifted out of the floor, with the hinge velocities
+        of the finite difference from the previous target and the root filter's linear velocity (the
+        difference of two noisy targets would launch the body). -> (target used (75,), its joints (24, 3))"""
+        lifted, joints = self._lifted(target, target_joints)
+        lift = lifted[:3] - target[:3]
+        previous = self._previous_target.copy()
+        previous[:3] += lift  # the lift is no upward velocity
+        qvel = poses_to_qvel(previous, lifted, self.sim.frame_dt, self.sim.indices)
+        if self.root_filter is not None:
+            self.root_filter.shift(lift)
+            qvel[:3] = self.root_filter.velocity
+        self.sim.reset(lifted, velocity=qvel)
+        self.controller.reset()
+        return lifted, self.sim.joints()
 
     def step(self, keypoints: np.ndarray) -> FrameResult:
         """Consume frame t+1's keypoints (12, 3) (NaN or confidence < 0.1 = missing). -> FrameResult"""
@@ -193,10 +227,22 @@ class Estimator:
         if self.config.root_velocity_prediction and prediction is not None:
             prediction = prediction.copy()
             prediction[:3] += self.config.root_velocity_prediction * self._root_step
+        root_prior = None
+        if self.root_filter is not None:
+            centre, information = self.root_filter.predict()
+            # the filter's information (1/m^2) in the MPG's units (pixels^2 per m^2)
+            root_prior = (centre, information * self.config.root_filter.keypoint_sigma_px**2)
         start = q if prediction is None else prediction
         cue, cue_confidence = self.heading_cue.cue(start[3:6])
         mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,
-                                 cue_confidence=cue_confidence)
+                                 cue_confidence=cue_confidence, root_prior=root_prior)
+        if self.root_filter is not None:
+            if mpg.root_normal_equations is None:
+                self.root_filter.skip()
+            else:
+                H, g = mpg.root_normal_equations
+                scale = self.root_filter.measurement_scale
+                self.root_filter.update(H * scale, g * scale)
         t1 = time.perf_counter()
         occ = None
         if self.config.occupancy:
@@ -204,25 +250,29 @@ class Estimator:
             occ = occupancy_grid(self.compiled_scene, q[:3], heading)
         t2 = time.perf_counter()
         target = self.policy.step(q, mpg.phi, occ)
+        target_joints = forward_kinematics(self.body, target).joints
+        if self.config.lift_targets:
+            target, target_joints = self._lifted(target, target_joints)
         t3 = time.perf_counter()
         failed = False
         force = 0.0
-        if self.sim is not None:
+        if self.sim is not None and self._warmup_left > 0:
+            self._warmup_left -= 1
+            pose, joints = target, target_joints
+            if self._warmup_left == 0:
+                target, joints = self._restart(target, target_joints)
+                pose = self.sim.pose()
+        elif self.sim is not None:
             info = self.controller.act(self.sim, target, self.body)
             force = float(info.residual_force)
             joints = self.sim.joints()
-            target_joints = forward_kinematics(self.body, target).joints
             if np.mean(np.linalg.norm(joints - target_joints, axis=-1)) > self.config.balance_threshold:
                 failed = True
-                target = lift_out_of_support(self.body, target, self.support, target_joints)
-                self.sim.reset(target, previous_pose=self._previous_target)
-                self.controller.reset()
+                target, joints = self._restart(target, target_joints)
                 self.policy.reset()
-                joints = self.sim.joints()
             pose = self.sim.pose()
         else:
-            pose = target
-            joints = forward_kinematics(self.body, pose).joints
+            pose, joints = target, target_joints
         t4 = time.perf_counter()
         self._state = pose
         self._root_step = np.zeros(3) if failed else target[:3] - self._previous_target[:3]

@@ -13,7 +13,10 @@ over all 75 dofs, using the analytic keypoint Jacobian (body.kinematics) chained
 camera's projection Jacobian. The step size is adapted: it starts at 1, is halved while the loss
 rises, and regrows after an accepted step. After each step the root translation is re-solved by
 linear least squares over the visible keypoints (at least `min_visible`), with the change from q_t
-capped at `max_root_speed / fps`. Keypoints with confidence < 0.1 are ignored; w_k is the confidence,
+capped at `max_root_speed / fps`; its tie to the start is a weak isotropic prior, or a root filter's
+prediction and information (`root_prior`, embodied_pose.root_kalman), and the least squares' own normal
+equations at the final pose are returned as that filter's measurement. Keypoints with confidence < 0.1
+are ignored; w_k is the confidence,
 rho a Huber function. With too few visible keypoints phi is zero and the body coasts.
 
 Output: phi = q_K - q_t (75), the increment the kinematic policy turns into a target pose.
@@ -74,7 +77,7 @@ class MPGConfig:
     stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
     upright_sigma: float = 0.1  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
     min_step_size: float = 1.0 / 64
-    tolerance: float = 1e-3  # stop early when a step lowers the loss by less than this fraction
+    tolerance: float = 1e-2  # stop early when a step lowers the loss by less than this fraction
 
 
 @dataclass
@@ -90,26 +93,29 @@ class MPGResult:
     accepted_steps: int
     coasted: bool
     reprojection_px: float = field(default=float("nan"))
+    # the root least squares at the final pose, without its prior: normal equations (A^T A (3, 3), A^T b (3,))
+    # in pixels^2 (residuals of 1 px cost 1), the measurement a root filter fuses (None when coasting)
+    root_normal_equations: tuple[np.ndarray, np.ndarray] | None = None
 
 
-def solve_root_translation(
+def root_translation_normal_equations(
     camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
-    prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
+    depth_guess: np.ndarray, height_row: tuple[float, float] | None = None,
     xy_row: tuple[np.ndarray, float] | None = None,
-) -> np.ndarray:
-    """Root translation t that best explains the observations, the rotations held fixed.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Normal equations (A^T A (3, 3), A^T b (3,)) of the root translation's least squares ||A t - b||^2.
 
     For keypoint k at world position t + y_k, the camera point is x = R (t + y_k) + t_cam and the
     observation (a, b) = (x1 / x3, x2 / x3) gives two linear equations (R1 - a R3)(t + y_k) + t1 - a t3 = 0
-    (and the same with b, R2, t2). Rows are weighted by sqrt(w_k) / depth_k so the residual is close
-    to the geometric one; a small prior_weight ties t to `prior`; height_row = (z_target, scale) adds
-    the row scale * (t_z - z_target) (e.g. the lowest ankle standing on its support); xy_row = (xy_target (2,),
-    scale) the rows scale * (t_xy - xy_target) (e.g. the stance ankle staying where it stood).
-    keypoints_rel (K, 3) = keypoints minus the current translation; normalised (K, 2); weights (K,);
-    prior (3,) -> t (3,)
+    (and the same with b, R2, t2). Rows are weighted by sqrt(w_k) / depth_k (depths at t = depth_guess)
+    so the residual is close to the geometric one, in normalised image coordinates; height_row =
+    (z_target, scale) adds the row scale * (t_z - z_target) (e.g. the lowest ankle standing on its
+    support); xy_row = (xy_target (2,), scale) the rows scale * (t_xy - xy_target) (e.g. the stance
+    ankle staying where it stood). keypoints_rel (K, 3) = keypoints minus the current translation;
+    normalised (K, 2); weights (K,); depth_guess (3,).
     """
     R, tc = camera.R, camera.t
-    depth = np.maximum((keypoints_rel + prior) @ R[2] + tc[2], 0.1)
+    depth = np.maximum((keypoints_rel + depth_guess) @ R[2] + tc[2], 0.1)
     scale = np.sqrt(weights) / depth
     rows, rhs = [], []
     for c in (0, 1):
@@ -128,8 +134,22 @@ def solve_root_translation(
         rhs.append(k * np.asarray(xy_target, dtype=float))
     A = np.concatenate(rows)
     b = np.concatenate(rhs)
-    H = A.T @ A + prior_weight * np.eye(3)
-    return np.linalg.solve(H, A.T @ b + prior_weight * prior)
+    return A.T @ A, A.T @ b
+
+
+def solve_root_translation(
+    camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
+    prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
+    xy_row: tuple[np.ndarray, float] | None = None, prior_information: np.ndarray | None = None,
+) -> np.ndarray:
+    """Root translation t that best explains the observations, the rotations held fixed: the least
+    squares of `root_translation_normal_equations` plus a prior tying t to `prior` (3,), with weight
+    prior_weight * I or, when given, the matrix prior_information (3, 3) (same units as A^T A).
+    -> t (3,)
+    """
+    H, g = root_translation_normal_equations(camera, keypoints_rel, normalised, weights, prior, height_row, xy_row)
+    P = prior_weight * np.eye(3) if prior_information is None else np.asarray(prior_information, dtype=float)
+    return np.linalg.solve(H + P, g + P @ prior)
 
 
 class MultiStepProjectionGradient:
@@ -182,12 +202,15 @@ class MultiStepProjectionGradient:
 
     def increment(self, pose: np.ndarray, keypoints: np.ndarray, fps: float,
                   root_orientation_cue: np.ndarray | None = None, prediction: np.ndarray | None = None,
-                  cue_confidence: float = 1.0) -> MPGResult:
+                  cue_confidence: float = 1.0,
+                  root_prior: tuple[np.ndarray, np.ndarray] | None = None) -> MPGResult:
         """pose (75) current state q_t; keypoints (12, 3) observed (x, y, confidence) of frame t+1;
         root_orientation_cue (3,) optional axis-angle of the root (a learned model's or the travel-direction
         cue of embodied_pose.heading_cue), weighted by cue_weight * cue_confidence; prediction (75)
         optional guess of q_{t+1} (e.g. constant velocity) that the descent starts from and the stay
-        prior is centred on (default q_t). phi is always relative to q_t. -> MPGResult"""
+        prior is centred on (default q_t); root_prior = (centre (3,), information (3, 3) in pixels^2 per m^2)
+        replaces the weak tie of the root translation to the start (a root filter's prediction). phi is
+        always relative to q_t. -> MPGResult"""
         cfg = self.config
         cue_weight = cfg.cue_weight * float(cue_confidence)
         q_state = check_pose(pose, "MPG pose").copy()
@@ -211,6 +234,11 @@ class MultiStepProjectionGradient:
         # per frame, from the start pose: support height under each ankle, and the stance ankle (the lower
         # one, standing within stance_height of its support) with its horizontal position as an anchor
         frame_info: dict = {}
+        if root_prior is None:
+            prior_centre, prior_information = q0[:3], cfg.translation_prior * np.eye(3)
+        else:
+            prior_centre = np.asarray(root_prior[0], dtype=float)
+            prior_information = np.asarray(root_prior[1], dtype=float) / self._focal**2
 
         def evaluate(q: np.ndarray, solve_translation: bool):
             kp, J = keypoints_jacobian(self.body, q, self._keypoint_weights)
@@ -229,8 +257,10 @@ class MultiStepProjectionGradient:
                 xy_row = None
                 if anchor is not None:
                     xy_row = (anchor[1] - (kp[anchor[0], :2] - q[:2]), stance_scale)
-                t = solve_root_translation(self.camera, rel, normalised, w, q0[:3], cfg.translation_prior,
-                                           height_row=(z_target, floor_scale), xy_row=xy_row)
+                H, g = root_translation_normal_equations(self.camera, rel, normalised, w, prior_centre,
+                                                         height_row=(z_target, floor_scale), xy_row=xy_row)
+                frame_info["normal"] = (H * self._focal**2, g * self._focal**2)
+                t = np.linalg.solve(H + prior_information, g + prior_information @ prior_centre)
                 step = t - q0[:3]
                 norm = np.linalg.norm(step)
                 if norm > cap:
@@ -254,9 +284,12 @@ class MultiStepProjectionGradient:
                 rows.extend(d_up)
             res_px = np.asarray(res)
             loss = self._loss(px, obs, w, q, q0, root_orientation_cue, cue_weight, res_px)
+            dt = q[:3] - prior_centre
+            loss += float(dt @ prior_information @ dt)
             return q, px, J[visible], Jp, loss, (np.asarray(rows), res_px / self._focal)
 
         q, px, J, Jp, loss, floor_row = evaluate(q0, solve_translation=True)
+        normal = frame_info["normal"]
         loss_start = loss
         alpha = 1.0
         accepted = 0
@@ -290,6 +323,7 @@ class MultiStepProjectionGradient:
                 if loss_new <= loss:
                     converged = loss - loss_new < cfg.tolerance * loss
                     q, px, J, Jp, loss, floor_row = q_new, px_new, J_new, Jp_new, loss_new, floor_new
+                    normal = frame_info["normal"]
                     accepted += 1
                     alpha = min(1.0, 2.0 * alpha)
                     break
@@ -299,4 +333,4 @@ class MultiStepProjectionGradient:
             if converged:
                 break
         reproj = float(np.mean(np.linalg.norm(px - obs, axis=-1)))
-        return MPGResult(q - q_state, q, loss_start, loss, n_vis, accepted, False, reproj)
+        return MPGResult(q - q_state, q, loss_start, loss, n_vis, accepted, False, reproj, normal)

@@ -110,3 +110,32 @@ def test_lift_out_of_support_raises_a_sunken_pose_to_stand_on_the_floor_and_leav
     np.testing.assert_allclose(lifted, standing, atol=1e-9)
     feet = joint_positions(body, lifted)[[7, 8, 10, 11], 2]
     assert feet.min() >= body.rest_joints[[7, 8, 10, 11], 2].min() - 1e-9
+
+
+def test_physics_starts_after_the_warmup_with_the_root_filters_velocity(case):
+    scene, motion, camera, kp = case
+    cfg = EstimatorConfig(physics_warmup_s=0.2)
+    res = estimate_sequence(kp[:20], camera, scene, motion.body, fps=motion.fps, init=motion.pose[0], config=cfg)
+    warm = round(0.2 * motion.fps)  # 6 frames
+    # warm-up frames: the state is the target itself (no physics, no residual force)
+    np.testing.assert_array_equal(res.pose[1:warm], res.target_pose[1:warm])
+    assert np.all(res.residual_force[:warm] == 0.0)
+    # then the simulation runs and leaves the target
+    assert np.abs(res.pose[warm + 1:] - res.target_pose[warm + 1:]).max() > 1e-4
+    assert np.any(res.residual_force[warm + 1:] > 0.0)
+    # the body that starts moving is not at rest: it keeps up with the walk (no balance failure)
+    assert not res.failed.any()
+
+
+def test_targets_are_lifted_out_of_the_floor(case):
+    from embodied_pose.estimator import lift_out_of_support
+
+    scene, motion, camera, kp = case
+    for lift in (True, False):
+        est = Estimator(camera, scene, motion.body, EstimatorConfig(physics=False, lift_targets=lift), fps=motion.fps)
+        est.reset(motion.pose[0])
+        sunk = 0
+        for t in range(1, 40):
+            target = est.step(kp[t]).target_pose
+            sunk += lift_out_of_support(motion.body, target, est.support)[2] > target[2] + 1e-9
+        assert (sunk == 0) if lift else (sunk > 0)

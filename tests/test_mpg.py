@@ -179,3 +179,22 @@ def test_a_hips_only_mid_hip_is_read_as_such_and_no_depth_bias_follows():
     wrong = MultiStepProjectionGradient(body, camera, cfg).increment(pose, kp, 30.0)
     assert right.reprojection_px < 0.05 and wrong.reprojection_px > right.reprojection_px + 0.5
     np.testing.assert_allclose(right.pose[:3], pose[:3], atol=1e-3)
+
+
+def test_root_measurement_is_the_unregularised_least_squares_and_a_firm_root_prior_holds_the_root(setup):
+    body, camera, pose = setup
+    obs = _observe(camera, body, pose)
+    # no descent step: the limbs stay those of the observed pose, so the measurement alone (clean
+    # observations) puts the root where it is
+    still = MultiStepProjectionGradient(body, camera, MPGConfig(steps=0, stance_sigma=0.0, floor_sigma=1e3))
+    H, g = still.increment(pose, obs, 30.0).root_normal_equations
+    assert H.shape == (3, 3) and g.shape == (3,)
+    np.testing.assert_allclose(np.linalg.solve(H, g), pose[:3], atol=1e-6)
+    # after the descent it is the measurement at the final limbs: with the weak default tie, the MPG's root
+    mpg = MultiStepProjectionGradient(body, camera)
+    res = mpg.increment(pose, obs, 30.0)
+    np.testing.assert_allclose(np.linalg.solve(*res.root_normal_equations), res.pose[:3], atol=2e-3)
+    centre = pose[:3] + [0.0, 0.05, 0.0]
+    held = mpg.increment(pose, obs, 30.0, root_prior=(centre, 1e12 * np.eye(3)))
+    np.testing.assert_allclose(held.pose[:3], centre, atol=1e-4)
+    assert mpg.increment(pose, np.full((12, 3), np.nan), 30.0).root_normal_equations is None

@@ -125,7 +125,7 @@ class ControllerConfig:
     metres of centre-of-pressure error worth a unit change of a contact's share (see `_support_shares`).
 
     Residual bounds: max_force as a fraction of the body weight m g, max_torque as a fraction of m g h
-    (body weight times height; 0.3 m g h is ~350 N m for 1.75 m / 69 kg).
+    (body weight times height; 0.6 m g h is ~700 N m for 1.75 m / 69 kg).
 
     Why these defaults: tuned on 20 CMU walks of ../shared/data/mocap/cmu (02_01, 02_02, 02_04, 02_06,
     05_01, 06_01, 06_02, 01_01, 07_01-12: 3032 frames), counting balance failures (mean joint distance
@@ -144,7 +144,9 @@ class ControllerConfig:
       through furniture;
     - max_torque = 0.3 m g h (0.2: 2 failures, 0.1: 29): the humanoid's foot capsules lie on one line
       along each foot, so a foot resists no roll and little pitch, and balance in single support leans on
-      the residual torque.
+      the residual torque. The default is 0.6 m g h: with the estimator's noisy targets (not the true
+      walk) 0.3 let the body tip over slowly (pelvis 20-30 deg off the target's) and lose balance about
+      twice as often on the accuracy bench (bench/RESULTS.md).
     """
 
     joint_omega: float = 40.0
@@ -168,7 +170,7 @@ class ControllerConfig:
     support_max_force: float = 3.0
     support_cop_tolerance: float = 0.01
     max_force: float = 0.5
-    max_torque: float = 0.3
+    max_torque: float = 0.6
 
     def __post_init__(self) -> None:
         for name in ("joint_omega", "joint_zeta", "joint_max_sag", "joint_gain_scale"):
