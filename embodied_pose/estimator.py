@@ -29,6 +29,7 @@ from embodied_pose.humanoid.qpos import poses_to_qvel
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
+from embodied_pose.policy.flat_feet import flat_feet
 from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
 from embodied_pose.root_kalman import RootKalmanConfig, RootKalmanFilter
@@ -73,6 +74,8 @@ class EstimatorConfig:
     # every target is lifted so that no ankle or toe is inside the floor or furniture it stands on: a sunk
     # target makes the controller pull the standing body into the floor (weight support withdrawn)
     lift_targets: bool = True
+    # the ankle and toe rotations (no keypoint sees them) set so the feet lie level (policy.flat_feet)
+    flat_feet: bool = True
 
     def to_dict(self) -> dict:
         """JSON-ready nested dict."""
@@ -250,7 +253,10 @@ class Estimator:
             occ = occupancy_grid(self.compiled_scene, q[:3], heading)
         t2 = time.perf_counter()
         target = self.policy.step(q, mpg.phi, occ)
-        target_joints = forward_kinematics(self.body, target).joints
+        if self.config.flat_feet:
+            target, target_joints = flat_feet(self.body, target, forward_kinematics(self.body, target))
+        else:
+            target_joints = forward_kinematics(self.body, target).joints
         if self.config.lift_targets:
             target, target_joints = self._lifted(target, target_joints)
         t3 = time.perf_counter()
