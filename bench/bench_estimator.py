@@ -37,6 +37,7 @@ from embodied_pose.motion.retarget import retarget_file
 from embodied_pose.mpg import MPGConfig
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
+from embodied_pose.policy.foot_lock import FootLockConfig
 from embodied_pose.root_kalman import RootKalmanConfig
 from embodied_pose.scene import builtin_scene
 
@@ -142,6 +143,8 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=EstimatorConfig().physics_warmup_s,
                         help="seconds after the start that run kinematically before the simulation starts")
     parser.add_argument("--no-lift-targets", action="store_true", help="leave sunk targets in the floor")
+    parser.add_argument("--no-flat-feet", action="store_true", help="leave the unobserved ankles to the MPG")
+    parser.add_argument("--no-foot-lock", action="store_true", help="let the targets' stance feet slide")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
                         help="MPG stance-ankle anchor (m per px; 0 = off)")
     parser.add_argument("--posture", type=float, default=MPGConfig().posture_weight,
@@ -167,6 +170,7 @@ def main() -> None:
                                                         keypoint_sigma_px=args.keypoint_sigma,
                                                         acceleration_sigma=args.acceleration_sigma),
                            physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
+                           flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
                            init_with_prior=args.init_with_prior, root_velocity_prediction=args.root_velocity)
     if not (args.speed or args.accuracy):

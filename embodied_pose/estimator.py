@@ -30,6 +30,7 @@ from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
 from embodied_pose.policy.flat_feet import flat_feet
+from embodied_pose.policy.foot_lock import FootLock, FootLockConfig
 from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
 from embodied_pose.root_kalman import RootKalmanConfig, RootKalmanFilter
@@ -76,6 +77,8 @@ class EstimatorConfig:
     lift_targets: bool = True
     # the ankle and toe rotations (no keypoint sees them) set so the feet lie level (policy.flat_feet)
     flat_feet: bool = True
+    # stance ankles of the targets held where they touched down (policy.foot_lock)
+    foot_lock: FootLockConfig = field(default_factory=FootLockConfig)
 
     def to_dict(self) -> dict:
         """JSON-ready nested dict."""
@@ -152,6 +155,7 @@ class Estimator:
         self.policy = ModelBasedPolicy(cfg.policy)
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
+        self.foot_lock = FootLock(body, self.support, cfg.foot_lock) if cfg.foot_lock.enabled else None
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
         self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None
@@ -185,6 +189,8 @@ class Estimator:
         self.heading_cue.reset(pose[:2])
         if self.root_filter is not None:
             self.root_filter.reset(pose[:3])
+        if self.foot_lock is not None:
+            self.foot_lock.reset()
         if self.sim is not None:
             self.sim.reset(pose)
             self.controller.reset()
@@ -217,6 +223,8 @@ class Estimator:
             qvel[:3] = self.root_filter.velocity
         self.sim.reset(lifted, velocity=qvel)
         self.controller.reset()
+        if self.foot_lock is not None:
+            self.foot_lock.reset()
         return lifted, self.sim.joints()
 
     def step(self, keypoints: np.ndarray) -> FrameResult:
@@ -253,10 +261,14 @@ class Estimator:
             occ = occupancy_grid(self.compiled_scene, q[:3], heading)
         t2 = time.perf_counter()
         target = self.policy.step(q, mpg.phi, occ)
+        fk = forward_kinematics(self.body, target)
+        target_joints, rotations = fk.joints, fk.rotations
+        if self.foot_lock is not None:
+            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations)
         if self.config.flat_feet:
-            target, target_joints = flat_feet(self.body, target, forward_kinematics(self.body, target))
-        else:
-            target_joints = forward_kinematics(self.body, target).joints
+            target, target_joints = flat_feet(self.body, target, target_joints, rotations)
+        elif self.foot_lock is not None:
+            target_joints = forward_kinematics(self.body, target).joints  # the toes of a bent leg
         if self.config.lift_targets:
             target, target_joints = self._lifted(target, target_joints)
         t3 = time.perf_counter()

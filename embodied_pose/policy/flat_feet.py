@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from embodied_pose.body.kinematics import Kinematics
 from embodied_pose.body.rotations import elementary_rotation, heading_angle, matrix_to_axis_angle
 from embodied_pose.body.skeleton import Body
 
@@ -22,17 +21,19 @@ from embodied_pose.body.skeleton import Body
 FEET = ((7, 4, 10), (8, 5, 11))
 
 
-def flat_feet(body: Body, pose: np.ndarray, kinematics: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+def flat_feet(body: Body, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
+              ) -> tuple[np.ndarray, np.ndarray]:
     """The pose with level feet (module docstring) and its joints.
 
-    pose (75,); kinematics: `forward_kinematics(body, pose)` (joints (24, 3), rotations (24, 3, 3)).
+    pose (75,); joints (24, 3) and global rotations (24, 3, 3) of the pose (`forward_kinematics`; only
+    the ankles' positions and the knees' rotations are read).
     -> (pose (75,), joints (24, 3)); only the ankle and toe rotations and the toe joints change (the toes
     are leaves of the skeleton, the ankles do not move).
     """
     out = np.array(pose, dtype=float)
-    joints = np.array(kinematics.joints, dtype=float)
+    joints = np.array(joints, dtype=float)
     for ankle, knee, toes in FEET:
-        shank = kinematics.rotations[knee]
+        shank = rotations[knee]
         level = elementary_rotation("z", heading_angle(shank))  # the foot's rest frame faces body x
         out[3 + 3 * ankle : 6 + 3 * ankle] = matrix_to_axis_angle(shank.T @ level)
         out[3 + 3 * toes : 6 + 3 * toes] = 0.0

@@ -16,7 +16,7 @@ def test_feet_lie_level_facing_the_shank_heading_and_the_joints_match_the_pose()
     pose[6:] += rng.normal(0.0, 0.2, 69)  # knees, hips, ankles, toes all over the place
     pose[3 + 3 * 4 + 1] = 0.9  # left knee flexed: the shank leans back
     fk = forward_kinematics(body, pose)
-    flat, joints = flat_feet(body, pose, fk)
+    flat, joints = flat_feet(body, pose, fk.joints, fk.rotations)
     again = forward_kinematics(body, flat)
     np.testing.assert_allclose(joints, again.joints, atol=1e-9)
     changed = {3 + 3 * j + k for a, _, t in FEET for j in (a, t) for k in range(3)}

@@ -1,0 +1,135 @@
+"""Foot locking: a target's stance ankle stays where it touched down, the leg bent to reach it.
+
+The MPG's targets slide their stance foot: on the CMU walks the lower ankle moves 4 cm per frame while
+on the floor (the mocap's moves under 1 cm), because the leg's depth is ambiguous in the image while
+the root is fitted (and filtered) on its own. The simulated foot does not slide (friction), so a leg
+that tracks such a target's joint angles from a planted foot carries the pelvis less far than the
+target's root moves: the body trails the target by 4-12 cm along the walk, against the bounded residual.
+Locking makes the target consistent with its root: when an ankle of the target comes within
+`contact_height` of its rest height over the support, its position is locked (on the support); while
+the ankle stays down, the hip and knee are turned by an analytic two-bone inverse kinematics so that the
+ankle reaches the lock from wherever the pelvis now is. A lock is released when the target lifts that
+ankle, when the target's own ankle is more than `release_distance` from the lock (the MPG sees the
+foot elsewhere) or when the leg cannot reach it.
+
+Two-bone IK (hip H, knee K, ankle A, lock L; thigh l1 = |K - H|, shank l2 = |A - K|): the knee is
+turned about the normal of the leg plane until |A - H| = |L - H| (law of cosines; about the knee's
+flexion axis when the leg is straight), then the whole leg is swung about the hip by the smallest
+rotation that takes A onto L. The knee's swivel plane is the current one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from embodied_pose.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from embodied_pose.body.skeleton import Body
+
+# (hip, knee, ankle) for the left and the right leg, SMPL joint indices; the hips' parent is the pelvis
+LEGS = ((1, 4, 7), (2, 5, 8))
+
+
+@dataclass(frozen=True)
+class FootLockConfig:
+    """contact_height (m): an ankle within this of its rest height over the support is down;
+    release_distance (m): a lock further than this from the target's own ankle is released."""
+
+    enabled: bool = True
+    contact_height: float = 0.015
+    release_distance: float = 0.1
+
+
+def rotation_taking(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation (3, 3) that turns the direction of a (3,) into that of b (3,)."""
+    a = a / np.linalg.norm(a)
+    b = b / np.linalg.norm(b)
+    axis = np.cross(a, b)
+    s = np.linalg.norm(axis)
+    if s < 1e-12:
+        if np.dot(a, b) > 0:
+            return np.eye(3)
+        perp = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        return axis_angle_to_matrix(np.pi * perp / np.linalg.norm(perp))
+    return axis_angle_to_matrix(axis / s * np.arctan2(s, np.dot(a, b)))
+
+
+def two_bone_ik(pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray, leg: tuple[int, int, int],
+                goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Hip and knee rotations that put the leg's ankle on goal (module docstring).
+
+    pose (75,); joints (24, 3) and rotations (24, 3, 3) global, of that pose; leg (hip, knee, ankle);
+    goal (3,). -> (pose (75,), joints (24, 3), rotations (24, 3, 3)) with the hip, knee and ankle
+    entries changed (the joints below the ankle are not moved: recompute them), or None when the goal
+    is out of the leg's reach.
+    """
+    hip, knee, ankle = leg
+    H, K, A = joints[hip], joints[knee], joints[ankle]
+    l1, l2 = np.linalg.norm(K - H), np.linalg.norm(A - K)
+    d = np.linalg.norm(goal - H)
+    if d > l1 + l2 - 1e-4 or d < abs(l1 - l2) + 1e-4:
+        return None
+    u, v = H - K, A - K
+    theta = np.arccos(np.clip(np.dot(u, v) / (l1 * l2), -1.0, 1.0))  # interior knee angle (pi: straight)
+    theta_goal = np.arccos(np.clip((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0))
+    normal = np.cross(u, v)
+    if np.linalg.norm(normal) > 1e-6 * l1 * l2:
+        bend = axis_angle_to_matrix(normal / np.linalg.norm(normal) * (theta_goal - theta))
+    else:  # straight leg: flex about the knee's own axis (local y > 0 flexes)
+        bend = axis_angle_to_matrix(rotations[knee][:, 1] * (theta - theta_goal))
+    A_bent = K + bend @ v
+    swing = rotation_taking(A_bent - H, goal - H)
+    out_pose, out_joints, out_rot = np.array(pose, dtype=float), joints.copy(), rotations.copy()
+    out_rot[hip] = swing @ rotations[hip]
+    out_rot[knee] = swing @ bend @ rotations[knee]
+    out_rot[ankle] = swing @ bend @ rotations[ankle]
+    out_joints[knee] = H + swing @ (K - H)
+    out_joints[ankle] = H + swing @ (A_bent - H)
+    out_pose[3 + 3 * hip : 6 + 3 * hip] = matrix_to_axis_angle(rotations[0].T @ out_rot[hip])
+    out_pose[3 + 3 * knee : 6 + 3 * knee] = matrix_to_axis_angle(out_rot[hip].T @ out_rot[knee])
+    return out_pose, out_joints, out_rot
+
+
+class FootLock:
+    """Causal foot locking of the targets: `reset()`, then `apply(...)` once per target."""
+
+    def __init__(self, body: Body, support: Callable[[np.ndarray], np.ndarray],
+                 config: FootLockConfig | None = None) -> None:
+        """support: points (N, 3) -> height (N,) of the surface under them (floor or furniture)."""
+        self.body, self.support = body, support
+        self.config = config or FootLockConfig()
+        self._ankle_rest = float(body.rest_joints[7, 2])
+        self.locks: list[np.ndarray | None] = [None, None]
+
+    def reset(self) -> None:
+        """Forget the locks (a new sequence, or the simulation restarted)."""
+        self.locks = [None, None]
+
+    def apply(self, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lock, hold or release each foot of the target (module docstring).
+
+        pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics.
+        -> (pose, joints, rotations) with locked legs bent to their locks (joints below the ankles not moved)
+        """
+        cfg = self.config
+        ankles = joints[[leg[2] for leg in LEGS]]
+        floor = np.asarray(self.support(ankles), dtype=float) + self._ankle_rest
+        down = ankles[:, 2] - floor < cfg.contact_height
+        for side, leg in enumerate(LEGS):
+            lock = self.locks[side]
+            strayed = lock is not None and np.linalg.norm(lock[:2] - ankles[side, :2]) > cfg.release_distance
+            if not down[side] or strayed:
+                self.locks[side] = None
+                continue
+            if lock is None:
+                self.locks[side] = np.array([ankles[side, 0], ankles[side, 1], max(floor[side], ankles[side, 2])])
+                continue
+            solved = two_bone_ik(pose, joints, rotations, leg, lock)
+            if solved is None:
+                self.locks[side] = None
+                continue
+            pose, joints, rotations = solved
+        return pose, joints, rotations

@@ -1,0 +1,66 @@
+"""Foot locking: the analytic two-bone IK reaches its goal exactly, and a skating stance foot stays put."""
+
+import numpy as np
+import pytest
+
+from embodied_pose.body import Body
+from embodied_pose.body.kinematics import forward_kinematics
+from embodied_pose.body.skeleton import neutral_pose
+from embodied_pose.policy.foot_lock import LEGS, FootLock, FootLockConfig, rotation_taking, two_bone_ik
+
+
+def _floor(points):
+    return np.zeros(np.asarray(points).shape[:-1])
+
+
+@pytest.mark.parametrize("a, b", [([1.0, 0.2, -0.3], [0.1, 1.0, 0.5]), ([0.0, 0.0, 1.0], [0.0, 0.0, -2.0]),
+                                  ([1.0, 1.0, 0.0], [2.0, 2.0, 0.0])])
+def test_rotation_taking_turns_one_direction_into_the_other(a, b):
+    R = rotation_taking(np.array(a), np.array(b))
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(R @ (np.array(a) / np.linalg.norm(a)), np.array(b) / np.linalg.norm(b), atol=1e-12)
+
+
+def test_two_bone_ik_puts_the_ankle_on_the_goal_and_reports_the_forward_kinematics():
+    body = Body(1.75)
+    rng = np.random.default_rng(0)
+    pose = neutral_pose(body, 0.3)
+    pose[6:] += rng.normal(0.0, 0.15, 69)
+    pose[3 + 3 * 4 + 1] = 0.6  # left knee bent
+    fk = forward_kinematics(body, pose)
+    for leg in LEGS:
+        hip, knee, ankle = leg
+        for offset in ([0.05, -0.03, 0.02], [-0.1, 0.04, 0.08], [0.0, 0.0, 0.0]):
+            goal = fk.joints[ankle] + offset
+            out_pose, joints, rotations = two_bone_ik(pose, fk.joints, fk.rotations, leg, goal)
+            again = forward_kinematics(body, out_pose)
+            np.testing.assert_allclose(again.joints[ankle], goal, atol=1e-9)
+            np.testing.assert_allclose(joints[[hip, knee, ankle]], again.joints[[hip, knee, ankle]], atol=1e-9)
+            np.testing.assert_allclose(rotations[[hip, knee, ankle]], again.rotations[[hip, knee, ankle]], atol=1e-9)
+            others = [j for j in range(24) if j not in leg and j not in (10, 11)]
+            np.testing.assert_allclose(again.joints[others], fk.joints[others], atol=1e-12)
+        assert two_bone_ik(pose, fk.joints, fk.rotations, leg, fk.joints[hip] + [0.0, 0.0, -1.5]) is None
+
+
+def test_a_skating_stance_foot_is_held_where_it_touched_down_and_released_when_lifted():
+    body = Body(1.75)
+    pose = neutral_pose(body, 0.0)
+    pose[2] -= 0.02  # both ankles a little nearer the floor than rest: down
+    lock = FootLock(body, _floor, FootLockConfig())
+    held = []
+    for t in range(5):  # up to 8 cm: within the release distance (10 cm)
+        target = pose.copy()
+        target[0] += 0.02 * t  # the target's root (and its rigid legs) glide forwards 2 cm per frame
+        fk = forward_kinematics(body, target)
+        out, joints, _ = lock.apply(target, fk.joints, fk.rotations)
+        np.testing.assert_allclose(forward_kinematics(body, out).joints[7], joints[7], atol=1e-9)
+        held.append(joints[[7, 8]].copy())
+    first = held[0]
+    for ankles in held[1:]:
+        np.testing.assert_allclose(ankles[:, :2], first[:, :2], atol=1e-9)  # the feet stay, the legs lean
+    lifted = pose.copy()
+    lifted[2] += 0.1
+    fk = forward_kinematics(body, lifted)
+    out, joints, _ = lock.apply(lifted, fk.joints, fk.rotations)
+    np.testing.assert_array_equal(out, lifted)
+    assert lock.locks == [None, None]
