@@ -30,7 +30,8 @@ from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.heading_cue import HeadingCueConfig
 from embodied_pose.json_output import write_json
-from embodied_pose.metrics import evaluate, format_table
+from embodied_pose.metrics import METRIC_UNITS, evaluate, format_table
+from embodied_pose.metrics.evaluate import format_metric_value
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import place_in_scene
 from embodied_pose.motion.retarget import retarget_file
@@ -43,6 +44,8 @@ from embodied_pose.scene import builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
 WALKS = ("02_01", "05_01", "02_02", "03_01", "03_02", "06_01") + tuple(f"07_{i:02d}" for i in range(1, 13))
+# CMU subject 03 walks on uneven terrain: its feet stand at several heights, the scenes' floor is flat
+UNEVEN_TERRAIN = ("03_01", "03_02")
 COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "ground_pen_freq",
            "ground_pen_mm", "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
 
@@ -113,9 +116,16 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
     means = {name: {k: float(np.nanmean([r[k] for r in rs])) for k in rs[0]} for name, rs in rows.items()}
     init_ok = float(np.mean([r["init_error_m"] < 0.3 for r in rows["kinematic baseline"]]))
     print(format_table(means, COLUMNS, transpose=True))
+    flat = {name: {k: float(np.nanmean([r[k] for r, (c, _) in zip(rs, jobs, strict=True) if c not in UNEVEN_TERRAIN]))
+                   for k in ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE")} for name, rs in rows.items()}
+    n_flat = sum(c not in UNEVEN_TERRAIN for c, _ in jobs)
+    for name, m in flat.items():
+        print(f"{name}, the {n_flat} runs on flat ground (without {', '.join(UNEVEN_TERRAIN)}): "
+              + ", ".join(f"{k} {format_metric_value(v, METRIC_UNITS[k])}" for k, v in m.items()))
     print(f"auto-init within 0.3 m of the truth: {init_ok:.0%} of {len(jobs)} runs "
           f"({len(clips)} clips x {seeds} seeds)")
-    return {"means": means, "init_within_0.3m": init_ok, "runs": per_clip, "clips": clips, "seeds": seeds}
+    return {"means": means, "means_flat_ground": flat, "init_within_0.3m": init_ok, "runs": per_clip, "clips": clips,
+            "seeds": seeds}
 
 
 def main() -> None:

@@ -71,7 +71,7 @@ class EstimatorConfig:
     root_velocity_prediction: float = 0.0
     # seconds after `reset` that run kinematically (the state is the target) before the simulation starts at
     # the target with the root filter's velocity: a body started at rest lags a walking target by its stride
-    physics_warmup_s: float = 0.3
+    physics_warmup_s: float = 0.5
     # every target is lifted so that no ankle or toe is inside the floor or furniture it stands on: a sunk
     # target makes the controller pull the standing body into the floor (weight support withdrawn)
     lift_targets: bool = True

@@ -28,13 +28,15 @@ import numpy as np
 class RootKalmanConfig:
     """Numbers of the root filter: acceleration_sigma (m/s^2, process noise per axis); keypoint_sigma_px
     (px, 2D error of one keypoint); initial_position_sigma (m) and initial_velocity_sigma (m/s) of the
-    state at `reset` (the velocity is unknown then: a walking start is 1-2 m/s)."""
+    state at `reset`: the automatic initialisation's depth is off by 0.2-0.6 m at 7-10 m, and the
+    velocity is unknown (walks run at 0.9-2.2 m/s; with 1 m/s the filter still believed in half the
+    speed of a fast walk when the simulation started, and the body fell behind)."""
 
     enabled: bool = True
     acceleration_sigma: float = 1.0
     keypoint_sigma_px: float = 6.0
-    initial_position_sigma: float = 0.2
-    initial_velocity_sigma: float = 1.0
+    initial_position_sigma: float = 0.5
+    initial_velocity_sigma: float = 3.0
 
 
 def constant_velocity_model(dt: float, acceleration_sigma: float) -> tuple[np.ndarray, np.ndarray]:
