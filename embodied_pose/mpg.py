@@ -58,7 +58,7 @@ class MPGConfig:
     min_confidence: float = MISSING_CONFIDENCE
     min_visible: int = 3
     huber_px: float = 15.0
-    stay_weight: float = 2e-3  # lambda for observed joint dofs (per rad^2, relative to a (1 px / f)^2 residual)
+    stay_weight: float = 5e-4  # lambda for observed joint dofs (per rad^2, relative to a (1 px / f)^2 residual)
     stay_weight_root: float = 1e-3
     neutral_weight: float = 1e-2  # nu: pulls joints no keypoint observes towards the neutral standing pose
     posture_weight: float = 1e-3  # the same pull on the observed joints (depth ambiguities resolve towards standing)
