@@ -7,6 +7,13 @@ humanoid towards it for one frame of physics (floor and scene contacts). Balance
 distance of the 24 joints between simulation and target exceeds `balance_threshold`: the frame counts
 as failed and the simulation restarts at the target. With ``physics=False`` the same loop runs
 without simulation (the kinematic-only baseline): the state is the target itself.
+
+Around those stages: a Kalman filter of the root translation (`root_kalman`) gives the MPG's root
+solve its prior and takes the solve's normal equations as its measurement; the kinematic step's
+target gets level feet (`policy.flat_feet`), its stance ankles held where they touched down
+(`policy.foot_lock`) and is lifted out of the floor; the first `physics_warmup_s` after `reset` run
+kinematically, then the simulation starts at the target with the filter's velocity (as it does after
+a balance failure).
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from embodied_pose.camera import Camera
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
-from embodied_pose.humanoid.qpos import poses_to_qvel
+from embodied_pose.humanoid.qpos import pose_to_qpos, poses_to_qvel
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
@@ -174,7 +181,12 @@ class Estimator:
 
     def _frame(self, pose: np.ndarray, target: np.ndarray, joints: np.ndarray, failed: bool, coasted: bool,
                force: float, visible: int, reproj: float, timings: dict[str, float]) -> FrameResult:
-        qpos = self.sim.qpos if self.sim is not None else np.zeros(0)
+        if self.sim is None:
+            qpos = np.zeros(0)
+        elif self._warmup_left > 0:  # not simulated yet: the state is the target
+            qpos = pose_to_qpos(pose, self.sim.indices)
+        else:
+            qpos = self.sim.qpos
         return FrameResult(pose, target, joints, keypoints_from_joints(joints), qpos, failed, coasted, force,
                            visible, reproj, timings)
 

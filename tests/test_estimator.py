@@ -120,6 +120,12 @@ def test_physics_starts_after_the_warmup_with_the_root_filters_velocity(case):
     # warm-up frames: the state is the target itself (no physics, no residual force)
     np.testing.assert_array_equal(res.pose[1:warm], res.target_pose[1:warm])
     assert np.all(res.residual_force[:warm] == 0.0)
+    from embodied_pose.control.simulation import Simulation
+    from embodied_pose.humanoid.qpos import pose_to_qpos
+
+    indices = Simulation(motion.body, scene, fps=motion.fps).indices
+    for t in range(1, warm):  # the qpos of a warm-up frame is its (kinematic) pose's
+        np.testing.assert_allclose(res.qpos[t], pose_to_qpos(res.pose[t], indices), atol=1e-12)
     # then the simulation runs and leaves the target
     assert np.abs(res.pose[warm + 1:] - res.target_pose[warm + 1:]).max() > 1e-4
     assert np.any(res.residual_force[warm + 1:] > 0.0)
