@@ -213,7 +213,7 @@ class Estimator:
         self._state = pose
         self._previous_target = pose.copy()
         self._root_step = np.zeros(3)
-        self._warmup_left = round(self.config.physics_warmup_s * self.fps) if self.sim is not None else 0
+        self._warmup_left = int(self.config.physics_warmup_s * self.fps + 0.5) if self.sim is not None else 0
         return self._frame(pose, pose.copy(), joints, False, False, 0.0, 0, float("nan"), {})
 
     def _lifted(self, target: np.ndarray, target_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -231,7 +231,7 @@ class Estimator:
         previous[:3] += lift  # the lift is no upward velocity
         qvel = poses_to_qvel(previous, lifted, self.sim.frame_dt, self.sim.indices)
         if self.root_filter is not None:
-            self.root_filter.shift(lift)
+            self.root_filter.shift(lift)  # zero when every target is lifted already (lift_targets)
             qvel[:3] = self.root_filter.velocity
         self.sim.reset(lifted, velocity=qvel)
         self.controller.reset()

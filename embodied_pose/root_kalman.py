@@ -54,6 +54,8 @@ class RootKalmanFilter:
     `update` with the MPG's measurement information (or `skip` on a frame without one)."""
 
     def __init__(self, fps: float, config: RootKalmanConfig | None = None) -> None:
+        """fps: frames per second of the measurements (the prediction step is 1 / fps); state mean (6,)
+        and covariance (6, 6) start at zero / identity until `reset`."""
         self.config = cfg = config or RootKalmanConfig()
         if fps <= 0:
             raise ValueError(f"fps must be positive, got {fps}")

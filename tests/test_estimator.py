@@ -131,17 +131,33 @@ def test_physics_starts_after_the_warmup_with_the_root_filters_velocity(case):
     assert np.any(res.residual_force[warm + 1:] > 0.0)
     # the body that starts moving is not at rest: it keeps up with the walk (no balance failure)
     assert not res.failed.any()
+    # streaming: at the restart the simulated root moves at the root filter's velocity (walking speed)
+    est = Estimator(camera, scene, motion.body, cfg, fps=motion.fps)
+    est.reset(motion.pose[0])
+    for t in range(1, warm + 1):
+        est.step(kp[t])
+    np.testing.assert_allclose(est.sim.data.qvel[:3], est.root_filter.velocity, atol=1e-12)
+    true_speed = np.linalg.norm(motion.pose[warm, :2] - motion.pose[warm - 1, :2]) * motion.fps
+    assert 0.5 * true_speed < np.linalg.norm(est.root_filter.velocity[:2]) < 1.5 * true_speed
 
 
 def test_targets_are_lifted_out_of_the_floor(case):
-    from embodied_pose.estimator import lift_out_of_support
+    from embodied_pose.policy.foot_lock import FootLockConfig
 
     scene, motion, camera, kp = case
+    from embodied_pose.body.kinematics import forward_kinematics
+
+    feet = [7, 8, 10, 11]  # ankles and toes, each at least at its rest height over the floor
+    rest = motion.body.rest_joints[feet, 2]
     for lift in (True, False):
-        est = Estimator(camera, scene, motion.body, EstimatorConfig(physics=False, lift_targets=lift), fps=motion.fps)
+        config = EstimatorConfig(physics=False, lift_targets=lift, flat_feet=False, foot_lock=FootLockConfig(False))
+        est = Estimator(camera, scene, motion.body, config, fps=motion.fps)
         est.reset(motion.pose[0])
-        sunk = 0
+        lowest = []
         for t in range(1, 40):
-            target = est.step(kp[t]).target_pose
-            sunk += lift_out_of_support(motion.body, target, est.support)[2] > target[2] + 1e-9
-        assert (sunk == 0) if lift else (sunk > 0)
+            joints = forward_kinematics(motion.body, est.step(kp[t]).target_pose).joints
+            lowest.append(np.min(joints[feet, 2] - est.support(joints[feet]) - rest))
+        if lift:
+            assert min(lowest) > -1e-9 and min(lowest) < 1e-6  # on the floor, not in it (and not floating)
+        else:
+            assert min(lowest) < -0.01  # the MPG's own targets put a foot into the floor

@@ -44,8 +44,10 @@ class FootLockConfig:
 
 def rotation_taking(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation (3, 3) that turns the direction of a (3,) into that of b (3,)."""
-    a = a / np.linalg.norm(a)
-    b = b / np.linalg.norm(b)
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if not (na > 0 and nb > 0 and np.isfinite(na) and np.isfinite(nb)):
+        raise ValueError(f"rotation_taking needs two finite non-zero vectors, got {a} and {b}")
+    a, b = a / na, b / nb
     axis = np.cross(a, b)
     s = np.linalg.norm(axis)
     if s < 1e-12:
@@ -65,6 +67,8 @@ def two_bone_ik(pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray, leg
     entries changed (the joints below the ankle are not moved: recompute them), or None when the goal
     is out of the leg's reach.
     """
+    if not np.all(np.isfinite(goal)):
+        raise ValueError(f"two_bone_ik: the goal must be finite, got {goal}")
     hip, knee, ankle = leg
     H, K, A = joints[hip], joints[knee], joints[ankle]
     l1, l2 = np.linalg.norm(K - H), np.linalg.norm(A - K)
@@ -75,10 +79,15 @@ def two_bone_ik(pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray, leg
     theta = np.arccos(np.clip(np.dot(u, v) / (l1 * l2), -1.0, 1.0))  # interior knee angle (pi: straight)
     theta_goal = np.arccos(np.clip((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0))
     normal = np.cross(u, v)
+    flexion = rotations[knee][:, 1]  # the knee's local y axis in the world: a positive turn about it flexes
     if np.linalg.norm(normal) > 1e-6 * l1 * l2:
-        bend = axis_angle_to_matrix(normal / np.linalg.norm(normal) * (theta_goal - theta))
+        n = normal / np.linalg.norm(normal)
+        # a flexed knee has u x v against its flexion axis; a hyperextended one along it, and is brought
+        # to the flexed solution of the same interior angle instead of bending further backwards
+        angle = theta_goal - theta if np.dot(n, flexion) <= 0 else -(theta + theta_goal)
+        bend = axis_angle_to_matrix(n * angle)
     else:  # straight leg: flex about the knee's own axis (local y > 0 flexes)
-        bend = axis_angle_to_matrix(rotations[knee][:, 1] * (theta - theta_goal))
+        bend = axis_angle_to_matrix(flexion * (theta - theta_goal))
     A_bent = K + bend @ v
     swing = rotation_taking(A_bent - H, goal - H)
     out_pose, out_joints, out_rot = np.array(pose, dtype=float), joints.copy(), rotations.copy()
@@ -112,7 +121,8 @@ class FootLock:
         """Lock, hold or release each foot of the target (module docstring).
 
         pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics.
-        -> (pose, joints, rotations) with locked legs bent to their locks (joints below the ankles not moved)
+        -> (pose (75,), joints (24, 3), rotations (24, 3, 3)) with locked legs bent to their locks (the
+        joints below the ankles not moved: recompute them, e.g. with `flat_feet`)
         """
         cfg = self.config
         ankles = joints[[leg[2] for leg in LEGS]]

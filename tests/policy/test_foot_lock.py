@@ -30,7 +30,7 @@ def test_two_bone_ik_puts_the_ankle_on_the_goal_and_reports_the_forward_kinemati
     fk = forward_kinematics(body, pose)
     for leg in LEGS:
         hip, knee, ankle = leg
-        for offset in ([0.05, -0.03, 0.02], [-0.1, 0.04, 0.08], [0.0, 0.0, 0.0]):
+        for offset in ([0.05, -0.03, 0.02], [-0.1, 0.04, 0.08], [0.02, 0.0, 0.06]):
             goal = fk.joints[ankle] + offset
             out_pose, joints, rotations = two_bone_ik(pose, fk.joints, fk.rotations, leg, goal)
             again = forward_kinematics(body, out_pose)
@@ -40,6 +40,21 @@ def test_two_bone_ik_puts_the_ankle_on_the_goal_and_reports_the_forward_kinemati
             others = [j for j in range(24) if j not in leg and j not in (10, 11)]
             np.testing.assert_allclose(again.joints[others], fk.joints[others], atol=1e-12)
         assert two_bone_ik(pose, fk.joints, fk.rotations, leg, fk.joints[hip] + [0.0, 0.0, -1.5]) is None
+    with pytest.raises(ValueError, match="finite"):
+        two_bone_ik(pose, fk.joints, fk.rotations, LEGS[0], np.full(3, np.nan))
+
+
+@pytest.mark.parametrize("knee_y", [-0.05, 0.0, 0.3])
+def test_a_shortened_leg_flexes_its_knee_even_when_it_starts_hyperextended(knee_y):
+    body = Body(1.75)
+    pose = neutral_pose(body, 0.0)
+    pose[3 + 3 * 4 + 1] = knee_y  # left knee: y > 0 flexes, -5 deg hyperextension is within its range
+    fk = forward_kinematics(body, pose)
+    goal = fk.joints[7] + [0.0, 0.0, 0.08]  # the ankle 8 cm nearer the hip
+    out, _, _ = two_bone_ik(pose, fk.joints, fk.rotations, LEGS[0], goal)
+    np.testing.assert_allclose(forward_kinematics(body, out).joints[7], goal, atol=1e-9)
+    flex = out[3 + 3 * 4 : 6 + 3 * 4]
+    assert flex[1] > 0.3 and abs(flex[0]) < 1e-6 and abs(flex[2]) < 1e-6  # a flexion about the knee's y axis
 
 
 def test_a_skating_stance_foot_is_held_where_it_touched_down_and_released_when_lifted():
@@ -58,9 +73,33 @@ def test_a_skating_stance_foot_is_held_where_it_touched_down_and_released_when_l
     first = held[0]
     for ankles in held[1:]:
         np.testing.assert_allclose(ankles[:, :2], first[:, :2], atol=1e-9)  # the feet stay, the legs lean
+    # locked on the floor: at the ankle's rest height over it (it touched down 2 cm low), and held there
+    rest = body.rest_joints[7, 2]
+    np.testing.assert_allclose([lk[2] for lk in lock.locks], [rest, rest])
+    for ankles in held[1:]:
+        np.testing.assert_allclose(ankles[:, 2], rest, atol=1e-9)
     lifted = pose.copy()
     lifted[2] += 0.1
     fk = forward_kinematics(body, lifted)
     out, joints, _ = lock.apply(lifted, fk.joints, fk.rotations)
     np.testing.assert_array_equal(out, lifted)
     assert lock.locks == [None, None]
+
+
+def test_a_lock_the_target_strays_from_is_released():
+    body = Body(1.75)
+    pose = neutral_pose(body, 0.0)
+    pose[2] -= 0.02
+    lock = FootLock(body, _floor, FootLockConfig(release_distance=0.1))
+    fk = forward_kinematics(body, pose)
+    lock.apply(pose, fk.joints, fk.rotations)
+    first = [None if lk is None else lk.copy() for lk in lock.locks]
+    assert all(lk is not None for lk in first)
+    moved = pose.copy()
+    moved[0] += 0.15  # the MPG now sees both feet 15 cm further on: beyond the release distance
+    fk = forward_kinematics(body, moved)
+    out, joints, _ = lock.apply(moved, fk.joints, fk.rotations)
+    np.testing.assert_array_equal(out, moved)  # released, not bent back to the old place
+    assert lock.locks == [None, None]
+    out, joints, _ = lock.apply(moved, fk.joints, fk.rotations)  # and locked again where they are now
+    np.testing.assert_allclose(lock.locks[0][:2], fk.joints[7, :2])
