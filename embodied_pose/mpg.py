@@ -75,7 +75,7 @@ class MPGConfig:
     floor_sigma: float = 0.02  # m: a lowest-ankle height error of floor_sigma costs as much as 1 px
     stance_sigma: float = 0.05  # m: a stance-ankle slide of stance_sigma costs as much as 1 px (0: off)
     stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
-    upright_sigma: float = 0.1  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
+    upright_sigma: float = 0.025  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
     min_step_size: float = 1.0 / 64
     tolerance: float = 1e-2  # stop early when a step lowers the loss by less than this fraction
 
