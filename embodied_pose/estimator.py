@@ -250,11 +250,7 @@ class Estimator:
         if self.config.root_velocity_prediction and prediction is not None:
             prediction = prediction.copy()
             prediction[:3] += self.config.root_velocity_prediction * self._root_step
-        root_prior = None
-        if self.root_filter is not None:
-            centre, information = self.root_filter.predict()
-            # the filter's information (1/m^2) in the MPG's units (pixels^2 per m^2)
-            root_prior = (centre, information * self.config.root_filter.keypoint_sigma_px**2)
+        root_prior = None if self.root_filter is None else self.root_filter.predict_in_pixels()
         start = q if prediction is None else prediction
         cue, cue_confidence = self.heading_cue.cue(start[3:6])
         mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,
@@ -263,9 +259,7 @@ class Estimator:
             if mpg.root_normal_equations is None:
                 self.root_filter.skip()
             else:
-                H, g = mpg.root_normal_equations
-                scale = self.root_filter.measurement_scale
-                self.root_filter.update(H * scale, g * scale)
+                self.root_filter.update_in_pixels(*mpg.root_normal_equations)
         t1 = time.perf_counter()
         occ = None
         if self.config.occupancy:

@@ -137,21 +137,6 @@ def root_translation_normal_equations(
     return A.T @ A, A.T @ b
 
 
-def solve_root_translation(
-    camera: Camera, keypoints_rel: np.ndarray, normalised: np.ndarray, weights: np.ndarray,
-    prior: np.ndarray, prior_weight: float = 1e-4, height_row: tuple[float, float] | None = None,
-    xy_row: tuple[np.ndarray, float] | None = None, prior_information: np.ndarray | None = None,
-) -> np.ndarray:
-    """Root translation t that best explains the observations, the rotations held fixed: the least
-    squares of `root_translation_normal_equations` plus a prior tying t to `prior` (3,), with weight
-    prior_weight * I or, when given, the matrix prior_information (3, 3) (same units as A^T A).
-    -> t (3,)
-    """
-    H, g = root_translation_normal_equations(camera, keypoints_rel, normalised, weights, prior, height_row, xy_row)
-    P = prior_weight * np.eye(3) if prior_information is None else np.asarray(prior_information, dtype=float)
-    return np.linalg.solve(H + P, g + P @ prior)
-
-
 class MultiStepProjectionGradient:
     """MPG for one body seen by one camera. `increment(pose, keypoints, fps)` -> MPGResult."""
 

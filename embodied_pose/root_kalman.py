@@ -62,13 +62,7 @@ class RootKalmanFilter:
         self._F, self._Q = constant_velocity_model(1.0 / fps, cfg.acceleration_sigma)
         self.mean = np.zeros(6)
         self.covariance = np.eye(6)
-        self._predicted: tuple[np.ndarray, np.ndarray] | None = None
-
-    @property
-    def measurement_scale(self) -> float:
-        """Factor (1 / keypoint_sigma_px)^2: normal equations in (pixels)^2 units -> information (1/m^2)
-        (multiply by focal^2 first when the residuals are normalised image coordinates)."""
-        return 1.0 / self.config.keypoint_sigma_px**2
+        self._predicted = False
 
     @property
     def position(self) -> np.ndarray:
@@ -86,21 +80,32 @@ class RootKalmanFilter:
         self.mean = np.concatenate([np.asarray(position, dtype=float),
                                     np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)])
         self.covariance = np.diag([cfg.initial_position_sigma**2] * 3 + [cfg.initial_velocity_sigma**2] * 3)
-        self._predicted = None
+        self._predicted = False
 
     def predict(self) -> tuple[np.ndarray, np.ndarray]:
         """Move the state on by one frame. -> (position (3,), its information matrix (3, 3) in 1/m^2)"""
         self.mean = self._F @ self.mean
         self.covariance = self._F @ self.covariance @ self._F.T + self._Q
-        info = np.linalg.inv(self.covariance[:3, :3])
-        self._predicted = (self.mean[:3].copy(), info)
-        return self._predicted
+        self._predicted = True
+        return self.mean[:3].copy(), np.linalg.inv(self.covariance[:3, :3])
+
+    def predict_in_pixels(self) -> tuple[np.ndarray, np.ndarray]:
+        """`predict`, its information expressed like the MPG's residuals: (position (3,), information
+        (3, 3) in pixels^2 per m^2, i.e. times keypoint_sigma_px^2)."""
+        position, information = self.predict()
+        return position, information * self.config.keypoint_sigma_px**2
+
+    def update_in_pixels(self, normal_matrix: np.ndarray, normal_vector: np.ndarray) -> None:
+        """`update` with a least squares' normal equations (A^T A (3, 3), A^T b (3,)) whose residuals are
+        pixels (`MPGResult.root_normal_equations`): divided by keypoint_sigma_px^2 into 1/m^2."""
+        scale = 1.0 / self.config.keypoint_sigma_px**2
+        self.update(np.asarray(normal_matrix) * scale, np.asarray(normal_vector) * scale)
 
     def update(self, information: np.ndarray, information_vector: np.ndarray) -> None:
         """Fuse a position measurement given in information form, after `predict`: information (3, 3)
         = H^T H and information_vector (3,) = H^T b of the measurement's least squares ||H p - b||^2
         (already in 1/m^2 units). Equivalent to a Kalman update with z = H^-1 b, R = (H^T H)^-1."""
-        if self._predicted is None:
+        if not self._predicted:
             raise RuntimeError("RootKalmanFilter.update() needs predict() first")
         P_inv = np.linalg.inv(self.covariance)
         Lam = np.asarray(information, dtype=float)
@@ -114,11 +119,11 @@ class RootKalmanFilter:
         self.covariance = np.linalg.inv(post_inv)
         self.covariance = 0.5 * (self.covariance + self.covariance.T)
         self.mean = self.covariance @ rhs
-        self._predicted = None
+        self._predicted = False
 
     def skip(self) -> None:
         """A frame without a measurement (coasting): the prediction stands."""
-        self._predicted = None
+        self._predicted = False
 
     def shift(self, offset: np.ndarray) -> None:
         """Move the position by offset (3,) (e.g. the estimate was lifted out of the floor)."""

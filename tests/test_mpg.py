@@ -4,7 +4,12 @@ import pytest
 from embodied_pose.body import KEYPOINT_WEIGHTS, Body, joint_positions, keypoint_positions
 from embodied_pose.body.rotations import axis_angle_to_matrix
 from embodied_pose.camera import Camera
-from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient, solve_root_translation, unobserved_joints
+from embodied_pose.mpg import (
+    MPGConfig,
+    MultiStepProjectionGradient,
+    root_translation_normal_equations,
+    unobserved_joints,
+)
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +38,8 @@ def test_root_translation_least_squares_is_exact_for_noise_free_points(setup):
     kp = keypoint_positions(body, pose)
     px, _ = camera.project(kp)
     n = camera.normalized_coordinates(px)
-    t = solve_root_translation(camera, kp - pose[:3], n, np.ones(12), pose[:3] + [0.5, -0.3, 0.2], 1e-12)
-    np.testing.assert_allclose(t, pose[:3], atol=1e-6)
+    H, g = root_translation_normal_equations(camera, kp - pose[:3], n, np.ones(12), pose[:3] + [0.5, -0.3, 0.2])
+    np.testing.assert_allclose(np.linalg.solve(H, g), pose[:3], atol=1e-6)
 
 
 def test_mpg_moves_towards_the_next_frame_and_reduces_the_reprojection_error(setup):

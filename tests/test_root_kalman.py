@@ -74,3 +74,20 @@ def test_misuse_is_a_clear_error():
         kf.update(np.full((3, 3), np.nan), np.zeros(3))
     with pytest.raises(ValueError, match="fps"):
         RootKalmanFilter(0.0)
+
+
+def test_pixel_units_are_the_keypoint_sigma_squared_both_ways():
+    rng = np.random.default_rng(2)
+    A = rng.normal(size=(6, 3))
+    b = rng.normal(size=6)
+    plain, pixels = RootKalmanFilter(30.0), RootKalmanFilter(30.0)
+    for kf in (plain, pixels):
+        kf.reset([0.0, 0.0, 1.0])
+    _, info = plain.predict()
+    centre, info_px = pixels.predict_in_pixels()
+    sigma2 = RootKalmanConfig().keypoint_sigma_px ** 2
+    np.testing.assert_allclose(info_px, info * sigma2)
+    plain.update(A.T @ A / sigma2, A.T @ b / sigma2)
+    pixels.update_in_pixels(A.T @ A, A.T @ b)
+    np.testing.assert_allclose(pixels.mean, plain.mean)
+    np.testing.assert_allclose(pixels.covariance, plain.covariance)
