@@ -29,22 +29,24 @@ from embodied_pose.control.controller import ControllerConfig
 from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.heading_cue import HeadingCueConfig
+from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
 from embodied_pose.metrics import METRIC_UNITS, evaluate, format_table
 from embodied_pose.metrics.evaluate import format_metric_value
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import place_in_scene
 from embodied_pose.motion.retarget import retarget_file
+from embodied_pose.motion.support_terrain import on_support_terrain
 from embodied_pose.mpg import MPGConfig
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
 from embodied_pose.policy.foot_lock import FootLockConfig
 from embodied_pose.root_kalman import RootKalmanConfig
-from embodied_pose.scene import builtin_scene
+from embodied_pose.scene import Scene, builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
 WALKS = ("02_01", "05_01", "02_02", "03_01", "03_02", "06_01") + tuple(f"07_{i:02d}" for i in range(1, 13))
-# CMU subject 03 walks on uneven terrain: its feet stand at several heights, the scenes' floor is flat
+# CMU subject 03 walks on uneven terrain: its feet stand at several heights (its scenes get boxes under them)
 UNEVEN_TERRAIN = ("03_01", "03_02")
 COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "ground_pen_freq",
            "ground_pen_mm", "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
@@ -60,10 +62,9 @@ def thirty_second_walk() -> Motion:
     return Motion(np.concatenate(chunks)[:900], walk.fps, walk.body, "walk_30s")
 
 
-def run(motion: Motion, scene_name: str, seed: int, physics: bool, base: EstimatorConfig | None = None,
+def run(motion: Motion, scene: Scene, seed: int, physics: bool, base: EstimatorConfig | None = None,
         ) -> tuple[dict, object]:
     """One synthetic observation + estimate + evaluation. -> (metrics, result)"""
-    scene = builtin_scene(scene_name)
     camera, _ = sample_camera(motion, np.random.default_rng(seed), scene)
     kp = synthesize(motion, camera, scene, seed=seed).keypoints.ep12()
     config = replace(base or EstimatorConfig(), physics=physics)
@@ -82,7 +83,7 @@ def speed(base: EstimatorConfig | None = None) -> dict:
     out = {}
     for physics in (True, False):
         start = time.perf_counter()
-        m, res = run(walk, "office", 0, physics, base)
+        m, res = run(walk, builtin_scene("office"), 0, physics, base)
         name = "physics" if physics else "kinematic"
         out[name] = {"fps": res.fps, "frames": len(res), "wall_s": time.perf_counter() - start,
                      "ms_per_stage": res.timings_ms, "A-MPJPE": m["A-MPJPE"], "MPJPE": m["MPJPE"]}
@@ -91,9 +92,18 @@ def speed(base: EstimatorConfig | None = None) -> dict:
     return out
 
 
-def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: tuple[str, ...] = ()) -> dict:
+def _mean(values: list[float]) -> float:
+    """Mean of the finite values (NaN where none is: a figure the method does not have)."""
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.mean()) if len(finite) else float("nan")
+
+
+def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: tuple[str, ...] = (),
+             terrain: bool = True) -> dict:
     """Mean metrics over the walking clips x seeds (only: clip name prefixes, e.g. "07_"), physics vs
-    kinematic baseline."""
+    kinematic baseline. terrain: each clip's scene gets boxes under its raised stances (`on_support_terrain`:
+    subject 03 walks on uneven ground); False leaves every floor flat."""
     if not SHARED.is_dir():
         raise SystemExit(f"accuracy needs the shared mocap clips in {SHARED}")
     clips = [c for c in WALKS if (SHARED / f"{c}.bvh").is_file() and (not only or c.startswith(only))]
@@ -106,21 +116,24 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
             scene_name = scenes[seed % len(scenes)]
             key = (clip, scene_name)
             if key not in motions:
-                motions[key] = place_in_scene(retarget_file(SHARED / f"{clip}.bvh"), builtin_scene(scene_name))
+                placed = place_in_scene(retarget_file(SHARED / f"{clip}.bvh"), builtin_scene(scene_name))
+                motions[key] = (on_support_terrain(placed, builtin_scene(scene_name)) if terrain
+                                else (placed, builtin_scene(scene_name)))
+            motion, scene = motions[key]
             for physics, name in ((True, "embodied (physics)"), (False, "kinematic baseline")):
-                m, _ = run(motions[key], scene_name, seed, physics, base)
+                m, _ = run(motion, scene, seed, physics, base)
                 rows[name].append(m)
-                per_clip.append({"clip": clip, "seed": seed, "scene": scene_name, "method": name,
+                per_clip.append({"clip": clip, "seed": seed, "scene": scene.name, "method": name,
                                  **{k: m[k] for k in (*COLUMNS, "init_error_m")}})
             bar.update(1)
-    means = {name: {k: float(np.nanmean([r[k] for r in rs])) for k in rs[0]} for name, rs in rows.items()}
+    means = {name: {k: _mean([r[k] for r in rs]) for k in rs[0]} for name, rs in rows.items()}
     init_ok = float(np.mean([r["init_error_m"] < 0.3 for r in rows["kinematic baseline"]]))
     print(format_table(means, COLUMNS, transpose=True))
-    flat = {name: {k: float(np.nanmean([r[k] for r, (c, _) in zip(rs, jobs, strict=True) if c not in UNEVEN_TERRAIN]))
+    flat = {name: {k: _mean([r[k] for r, (c, _) in zip(rs, jobs, strict=True) if c not in UNEVEN_TERRAIN])
                    for k in ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE")} for name, rs in rows.items()}
     n_flat = sum(c not in UNEVEN_TERRAIN for c, _ in jobs)
     for name, m in flat.items():
-        print(f"{name}, the {n_flat} runs on flat ground (without {', '.join(UNEVEN_TERRAIN)}): "
+        print(f"{name}, the {n_flat} runs of the clips on flat ground (all but {', '.join(UNEVEN_TERRAIN)}): "
               + ", ".join(f"{k} {format_metric_value(v, METRIC_UNITS[k])}" for k, v in m.items()))
     print(f"auto-init within 0.3 m of the truth: {init_ok:.0%} of {len(jobs)} runs "
           f"({len(clips)} clips x {seeds} seeds)")
@@ -165,9 +178,13 @@ def main() -> None:
                         help="'' (none), 'default' (the shipped learned CMU prior) or a prior npz")
     parser.add_argument("--pose-prior-weight", type=float, default=MPGConfig().pose_prior_weight)
     parser.add_argument("--init-with-prior", action="store_true", help="the auto-init refinement uses the prior")
+    parser.add_argument("--init-with-arms", action="store_true",
+                        help="the auto-init places the neutral body on every keypoint, arms included")
     parser.add_argument("--root-velocity", type=float, default=EstimatorConfig().root_velocity_prediction,
                         help="MPG start moved on by this fraction of the last root-target step")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
+    parser.add_argument("--flat-floor", action="store_true",
+                        help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
     parser.add_argument("--clips", default="", help="comma-separated clip name prefixes to keep (e.g. 07_)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -182,7 +199,9 @@ def main() -> None:
                            physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
                            flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
-                           init_with_prior=args.init_with_prior, root_velocity_prediction=args.root_velocity)
+                           init_with_prior=args.init_with_prior,
+                           init=InitConfig(place_without_arms=not args.init_with_arms),
+                           root_velocity_prediction=args.root_velocity)
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}
@@ -190,7 +209,8 @@ def main() -> None:
         figures["speed"] = speed(base)
     if args.accuracy:
         only = tuple(c for c in args.clips.split(",") if c)
-        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base, only)
+        figures["accuracy"] = accuracy(args.seeds, tuple(args.scenes.split(",")), base, only,
+                                       terrain=not args.flat_floor)
         figures["accuracy"]["config"] = base.to_dict()
     if args.json:
         write_json(args.json, figures)

@@ -1,8 +1,9 @@
 """Automatic initialisation: the first pose from the 2D keypoints, the camera and the body.
 
 Search over the heading (the body's yaw about z): for each of `n_headings` headings a neutral standing
-pose (arms hanging) is placed and turned by MPG descent steps with its joints held (the depth then comes
-from the apparent size of an upright body, and from the lowest ankle standing on its support), then
+pose (arms hanging) is placed and turned by MPG descent steps with its joints held, on the torso and leg
+keypoints only (the depth then comes from the apparent size of an upright body, and from the lowest ankle
+standing on its support; arms swinging or held out for balance would buy their spread with depth), then
 its joints are refined with the root held near that place, on the first usable frame (at least
 `min_visible` keypoints). Holding the root keeps detector noise from buying a wrong depth with limbs
 folded towards or away from the camera.
@@ -16,7 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from embodied_pose.body.keypoints import MISSING_CONFIDENCE, keypoints_present
+from embodied_pose.body.keypoints import KEYPOINT_NAMES, MISSING_CONFIDENCE, keypoints_present
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body, neutral_pose
 from embodied_pose.camera import Camera
@@ -25,6 +26,10 @@ from embodied_pose.motion.placement import scene_clearance
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.pose_prior import PosePrior
 from embodied_pose.scene.primitives import Scene
+
+#: the elbows and wrists (ep12 indices): a walker's arms swing, or spread out for balance, where the neutral
+#: body's hang, so a placement that fitted them would buy their spread with a wrong depth
+ARM_KEYPOINTS = tuple(KEYPOINT_NAMES.index(f"{side}_{joint}") for side in "RL" for joint in ("elbow", "wrist"))
 
 
 class InitialisationError(ValueError):
@@ -42,6 +47,7 @@ class InitConfig:
     refine_shift: float = 0.15  # m: how far stage 2 may move the root from where stage 1 placed it
     min_visible: int = 8
     clearance: float = -0.02  # m: candidates deeper than this in furniture are rejected
+    place_without_arms: bool = True  # stage 1 ignores elbows and wrists (the neutral body's arms hang)
 
 
 @dataclass
@@ -97,9 +103,12 @@ def auto_initialise(
         support_height=support_height, pose_prior=pose_prior, keypoint_format=keypoint_format,
     )
     headings = np.linspace(-np.pi, np.pi, cfg.n_headings, endpoint=False)
+    placing = kp[frame].copy()
+    if cfg.place_without_arms:
+        placing[list(ARM_KEYPOINTS), 2] = 0.0
     candidates = []
     for heading in headings:
-        placed = place.increment(neutral_pose(body, heading), kp[frame], fps)
+        placed = place.increment(neutral_pose(body, heading), placing, fps)
         candidates.append(refine.increment(placed.pose, kp[frame], fps))
     losses = np.array([c.loss_end for c in candidates])
     clearances = np.array([scene_clearance(Motion(c.pose[None], fps, body), scene) if scene is not None
