@@ -25,6 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from embodied_pose.body import joint_positions
+from embodied_pose.contact_cue import ContactCueConfig
 from embodied_pose.control.controller import ControllerConfig
 from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
@@ -182,6 +183,10 @@ def main() -> None:
                         help="the auto-init places the neutral body on every keypoint, arms included")
     parser.add_argument("--root-velocity", type=float, default=EstimatorConfig().root_velocity_prediction,
                         help="MPG start moved on by this fraction of the last root-target step")
+    parser.add_argument("--no-contact-cue", action="store_true",
+                        help="feet stand by their estimated height only, not by their stillness in the image")
+    parser.add_argument("--still-speed", type=float, default=ContactCueConfig().still_speed,
+                        help="body lengths per second under which an ankle is still in the image")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--flat-floor", action="store_true",
                         help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
@@ -199,6 +204,7 @@ def main() -> None:
                            physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
                            flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
+                           contact_cue=ContactCueConfig(enabled=not args.no_contact_cue, still_speed=args.still_speed),
                            init_with_prior=args.init_with_prior,
                            init=InitConfig(place_without_arms=not args.init_with_arms),
                            root_velocity_prediction=args.root_velocity)

@@ -29,6 +29,7 @@ from embodied_pose.body.kinematics import check_pose, forward_kinematics, keypoi
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
+from embodied_pose.contact_cue import ContactCue, ContactCueConfig
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
@@ -62,6 +63,9 @@ class EstimatorConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
+    # which ankles stand still in the image (embodied_pose.contact_cue): the MPG's floor row and stance
+    # anchor and the foot lock leave a moving one free to swing
+    contact_cue: ContactCueConfig = field(default_factory=ContactCueConfig)
     root_filter: RootKalmanConfig = field(default_factory=RootKalmanConfig)
     physics: bool = True
     occupancy: bool = True
@@ -161,6 +165,7 @@ class Estimator:
                                                keypoint_format=keypoint_format)
         self.policy = ModelBasedPolicy(cfg.policy)
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
+        self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
         self.foot_lock = FootLock(body, self.support, cfg.foot_lock) if cfg.foot_lock.enabled else None
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
@@ -199,6 +204,8 @@ class Estimator:
         self.check_in_front(pose)
         self.policy.reset()
         self.heading_cue.reset(pose[:2])
+        if self.contact_cue is not None:
+            self.contact_cue.reset()
         if self.root_filter is not None:
             self.root_filter.reset(pose[:3])
         if self.foot_lock is not None:
@@ -253,8 +260,9 @@ class Estimator:
         root_prior = None if self.root_filter is None else self.root_filter.predict_in_pixels()
         start = q if prediction is None else prediction
         cue, cue_confidence = self.heading_cue.cue(start[3:6])
+        contact = None if self.contact_cue is None else self.contact_cue.update(keypoints)
         mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,
-                                 cue_confidence=cue_confidence, root_prior=root_prior)
+                                 cue_confidence=cue_confidence, root_prior=root_prior, contact=contact)
         if self.root_filter is not None:
             if mpg.root_normal_equations is None:
                 self.root_filter.skip()
@@ -270,7 +278,8 @@ class Estimator:
         fk = forward_kinematics(self.body, target)
         target_joints, rotations = fk.joints, fk.rotations
         if self.foot_lock is not None:
-            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations)
+            moving = None if contact is None else (contact == 0.0)[::-1]  # (R, L) ankles -> (left, right) legs
+            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, moving)
         if self.config.flat_feet:
             target, target_joints = flat_feet(self.body, target, target_joints, rotations)
         elif self.foot_lock is not None:

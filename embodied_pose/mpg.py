@@ -188,14 +188,17 @@ class MultiStepProjectionGradient:
     def increment(self, pose: np.ndarray, keypoints: np.ndarray, fps: float,
                   root_orientation_cue: np.ndarray | None = None, prediction: np.ndarray | None = None,
                   cue_confidence: float = 1.0,
-                  root_prior: tuple[np.ndarray, np.ndarray] | None = None) -> MPGResult:
+                  root_prior: tuple[np.ndarray, np.ndarray] | None = None,
+                  contact: np.ndarray | None = None) -> MPGResult:
         """pose (75) current state q_t; keypoints (12, 3) observed (x, y, confidence) of frame t+1;
         root_orientation_cue (3,) optional axis-angle of the root (a learned model's or the travel-direction
         cue of embodied_pose.heading_cue), weighted by cue_weight * cue_confidence; prediction (75)
         optional guess of q_{t+1} (e.g. constant velocity) that the descent starts from and the stay
         prior is centred on (default q_t); root_prior = (centre (3,), information (3, 3) in pixels^2 per m^2)
         replaces the weak tie of the root translation to the start (a root filter's prediction). phi is
-        always relative to q_t. -> MPGResult"""
+        always relative to q_t. contact (2,) for (R_ankle, L_ankle): 1 the ankle is still in the image,
+        0 it moves, NaN unknown (`embodied_pose.contact_cue`): a moving ankle is neither the stance anchor
+        nor the one the floor row holds on its support, unless both move. -> MPGResult"""
         cfg = self.config
         cue_weight = cfg.cue_weight * float(cue_confidence)
         q_state = check_pose(pose, "MPG pose").copy()
@@ -213,6 +216,7 @@ class MultiStepProjectionGradient:
         cap = cfg.max_root_speed / fps
 
         floor_scale = 1.0 / (cfg.floor_sigma * self._focal)
+        moving = np.zeros(2, dtype=bool) if contact is None else np.asarray(contact, dtype=float) == 0.0
 
         stance_scale = 1.0 / (max(cfg.stance_sigma, 1e-9) * self._focal)
         upright_scale = 1.0 / (max(cfg.upright_sigma, 1e-9) * self._focal)
@@ -227,12 +231,14 @@ class MultiStepProjectionGradient:
 
         def evaluate(q: np.ndarray, solve_translation: bool):
             kp, J = keypoints_jacobian(self.body, q, self._keypoint_weights)
+            heights = np.where(moving, np.inf, kp[_ANKLES, 2]) if not moving.all() else kp[_ANKLES, 2]
             if not frame_info:
                 frame_info["support"] = np.asarray(self.support_height(kp[_ANKLES]), dtype=float)
-                low = int(np.argmin(kp[_ANKLES, 2]))
+                low = int(np.argmin(heights))
                 standing = kp[_ANKLES[low], 2] - frame_info["support"][low] - self._ankle_height < cfg.stance_height
+                standing = standing and not moving[low]
                 frame_info["anchor"] = (_ANKLES[low], kp[_ANKLES[low], :2].copy()) if standing else None
-            lower = int(np.argmin(kp[_ANKLES, 2]))
+            lower = int(np.argmin(heights))
             ankle = _ANKLES[lower]
             ankle_target = float(frame_info["support"][lower]) + self._ankle_height
             anchor = frame_info["anchor"] if cfg.stance_sigma > 0 else None

@@ -203,3 +203,25 @@ def test_root_measurement_is_the_unregularised_least_squares_and_a_firm_root_pri
     held = mpg.increment(pose, obs, 30.0, root_prior=(centre, 1e12 * np.eye(3)))
     np.testing.assert_allclose(held.pose[:3], centre, atol=1e-4)
     assert mpg.increment(pose, np.full((12, 3), np.nan), 30.0).root_normal_equations is None
+
+
+def test_the_floor_row_holds_the_still_ankle_not_a_lower_moving_one(setup):
+    """The 2D contact cue says the lower ankle moves (it swings, only seemingly low): the floor row then
+    stands the other, still ankle on the support."""
+    body, camera, _ = setup
+    pose = np.zeros(75)
+    pose[:3] = [0.0, 0.0, body.offsets[0, 2]]
+    pose[3 + 3 * 4 + 1] = 0.6  # left knee bent: the left ankle ~5 cm higher than the right
+    obs = _observe(camera, body, pose)
+    sunk = pose.copy()
+    sunk[2] -= 0.1
+    rest = body.rest_joints[7, 2]
+    # a firm floor row (2 mm per px) so that it, not the image, decides the height
+    mpg = MultiStepProjectionGradient(body, camera, MPGConfig(floor_sigma=0.002, stance_sigma=0.0))
+    right, left = keypoint_positions(body, mpg.increment(sunk, obs, 30.0).pose)[[10, 11], 2]
+    assert abs(right - rest) < 0.01 and left > right + 0.03  # by height: the lower, right ankle stands
+    cued = mpg.increment(sunk, obs, 30.0, contact=np.array([0.0, 1.0]))
+    right, left = keypoint_positions(body, cued.pose)[[10, 11], 2]
+    assert abs(left - rest) < 0.015 and right < left - 0.03  # the still, left ankle stands
+    unknown = mpg.increment(sunk, obs, 30.0, contact=np.array([np.nan, np.nan]))
+    np.testing.assert_allclose(unknown.pose, mpg.increment(sunk, obs, 30.0).pose)  # unknown: by height

@@ -117,10 +117,12 @@ class FootLock:
         self.locks = [None, None]
 
     def apply(self, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              moving: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Lock, hold or release each foot of the target (module docstring).
 
-        pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics.
+        pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics; moving (2,) bool per leg
+        of `LEGS` (left, right): that ankle moves in the image (`embodied_pose.contact_cue`), so it swings
+        whatever its height: it is not locked, and a lock it had is released.
         -> (pose (75,), joints (24, 3), rotations (24, 3, 3)) with locked legs bent to their locks (the
         joints below the ankles not moved: recompute them, e.g. with `flat_feet`)
         """
@@ -128,6 +130,8 @@ class FootLock:
         ankles = joints[[leg[2] for leg in LEGS]]
         floor = np.asarray(self.support(ankles), dtype=float) + self._ankle_rest
         down = ankles[:, 2] - floor < cfg.contact_height
+        if moving is not None:
+            down &= ~np.asarray(moving, dtype=bool)
         for side, leg in enumerate(LEGS):
             lock = self.locks[side]
             strayed = lock is not None and np.linalg.norm(lock[:2] - ankles[side, :2]) > cfg.release_distance

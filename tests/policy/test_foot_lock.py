@@ -103,3 +103,21 @@ def test_a_lock_the_target_strays_from_is_released():
     assert lock.locks == [None, None]
     out, joints, _ = lock.apply(moved, fk.joints, fk.rotations)  # and locked again where they are now
     np.testing.assert_allclose(lock.locks[0][:2], fk.joints[7, :2])
+
+
+def test_an_ankle_moving_in_the_image_is_not_locked_and_loses_its_lock():
+    body = Body(1.75)
+    pose = neutral_pose(body, 0.0)
+    pose[2] -= 0.02  # both ankles down by height
+    lock = FootLock(body, _floor, FootLockConfig())
+    fk = forward_kinematics(body, pose)
+    lock.apply(pose, fk.joints, fk.rotations, moving=np.array([True, False]))
+    assert lock.locks[0] is None and lock.locks[1] is not None  # the left one swings: no lock
+    lock.apply(pose, fk.joints, fk.rotations)
+    assert lock.locks[0] is not None
+    moved = pose.copy()
+    moved[0] += 0.05
+    fk = forward_kinematics(body, moved)
+    out, _, _ = lock.apply(moved, fk.joints, fk.rotations, moving=np.array([False, True]))
+    assert lock.locks[1] is None and lock.locks[0] is not None  # the right one starts to swing: released
+    np.testing.assert_allclose(forward_kinematics(body, out).joints[8], fk.joints[8], atol=1e-9)
