@@ -42,6 +42,7 @@ from embodied_pose.mpg import MPGConfig
 from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
 from embodied_pose.policy.foot_lock import FootLockConfig
+from embodied_pose.policy.swing_clearance import SwingClearanceConfig
 from embodied_pose.root_kalman import RootKalmanConfig
 from embodied_pose.scene import Scene, builtin_scene
 
@@ -187,6 +188,12 @@ def main() -> None:
                         help="feet stand by their estimated height only, not by their stillness in the image")
     parser.add_argument("--still-speed", type=float, default=ContactCueConfig().still_speed,
                         help="body lengths per second under which an ankle is still in the image")
+    parser.add_argument("--swing-sigma", type=float, default=MPGConfig().swing_sigma,
+                        help="m below the swing height that costs 1 px for an ankle moving in the image (0: off)")
+    parser.add_argument("--swing-height", type=float, default=MPGConfig().swing_height)
+    parser.add_argument("--no-swing-clearance", action="store_true", help="simulated feet not lifted on their way")
+    parser.add_argument("--swing-gain", type=float, default=SwingClearanceConfig().gain)
+    parser.add_argument("--swing-max-lift", type=float, default=SwingClearanceConfig().max_lift)
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--flat-floor", action="store_true",
                         help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
@@ -194,7 +201,8 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma,
-                    pose_prior_weight=args.pose_prior_weight)
+                    pose_prior_weight=args.pose_prior_weight, swing_sigma=args.swing_sigma,
+                    swing_height=args.swing_height)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque),
@@ -204,6 +212,8 @@ def main() -> None:
                            physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
                            flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
+                           swing_clearance=SwingClearanceConfig(enabled=not args.no_swing_clearance,
+                                                                gain=args.swing_gain, max_lift=args.swing_max_lift),
                            contact_cue=ContactCueConfig(enabled=not args.no_contact_cue, still_speed=args.still_speed),
                            init_with_prior=args.init_with_prior,
                            init=InitConfig(place_without_arms=not args.init_with_arms),

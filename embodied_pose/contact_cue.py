@@ -48,7 +48,7 @@ class ContactCue:
             raise ValueError(f"ContactCue: fps must be positive, got {fps}")
         self.frames = max(1, round(cfg.window_s * fps))
         self.fps = float(fps)
-        self._history: deque[np.ndarray] = deque(maxlen=self.frames + 1)
+        self._history: deque[np.ndarray] = deque(maxlen=2 * self.frames + 2)  # newest last
 
     def reset(self) -> None:
         """Forget the history (a new sequence)."""
@@ -56,27 +56,40 @@ class ContactCue:
 
     def update(self, keypoints: np.ndarray) -> np.ndarray:
         """Take frame t's keypoints (12, 3) = (x, y, confidence). -> (2,) float for (R_ankle, L_ankle):
-        1.0 still (standing), 0.0 moving, NaN unknown (too little history, or the ankle, the neck or
-        both ankles missing at either end of the window)."""
+        1.0 still (standing), 0.0 moving, NaN unknown.
+
+        An ankle missing in a frame or two (a dropped or occluded detection) is measured between its
+        latest sighting (at most one frame old) and the latest one at least `frames` before that (at
+        most 2 `frames`), per frame of the gap; unknown when either is missing, or no frame of the
+        history shows the neck and both ankles (the body length)."""
         kp = np.asarray(keypoints, dtype=float)
         if kp.shape != (12, 3):
             raise ValueError(f"ContactCue: keypoints must be (12, 3), got {kp.shape}")
         self._history.append(kp.copy())
         out = np.full(2, np.nan)
-        if len(self._history) <= self.frames:
-            return out
-        old, new = self._history[0], self._history[-1]
-        if not (self._seen(new, NECK_KEYPOINT) and all(self._seen(new, i) for i in ANKLE_KEYPOINTS)):
-            return out
-        mid_ankle = 0.5 * (new[ANKLE_KEYPOINTS[0], :2] + new[ANKLE_KEYPOINTS[1], :2])
-        length = float(np.linalg.norm(new[NECK_KEYPOINT, :2] - mid_ankle))
+        frames = list(reversed(self._history))  # frames[age]
+        length = next((self._body_length(f) for f in frames if self._body_length(f) > 0), 0.0)
         if not length > 0:
             return out
-        limit = self.config.still_speed * length * self.frames / self.fps  # px over the window
+        limit = self.config.still_speed * length / self.fps  # px per frame
         for side, i in enumerate(ANKLE_KEYPOINTS):
-            if self._seen(old, i):
-                out[side] = float(np.linalg.norm(new[i, :2] - old[i, :2]) < limit)
+            new = next((age for age in range(min(2, len(frames))) if self._seen(frames[age], i)), None)
+            if new is None:
+                continue
+            old = next((age for age in range(new + self.frames, min(new + 2 * self.frames + 1, len(frames)))
+                        if self._seen(frames[age], i)), None)
+            if old is None:
+                continue
+            speed = np.linalg.norm(frames[new][i, :2] - frames[old][i, :2]) / (old - new)
+            out[side] = float(speed < limit)
         return out
+
+    def _body_length(self, frame: np.ndarray) -> float:
+        """Image distance (px) from the neck to the mid-ankle, 0 when one of them is missing."""
+        if not (self._seen(frame, NECK_KEYPOINT) and all(self._seen(frame, i) for i in ANKLE_KEYPOINTS)):
+            return 0.0
+        mid_ankle = 0.5 * (frame[ANKLE_KEYPOINTS[0], :2] + frame[ANKLE_KEYPOINTS[1], :2])
+        return float(np.linalg.norm(frame[NECK_KEYPOINT, :2] - mid_ankle))
 
     def _seen(self, frame: np.ndarray, i: int) -> bool:
         return bool(frame[i, 2] >= self.config.min_confidence and np.all(np.isfinite(frame[i])))

@@ -39,6 +39,7 @@ from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
 from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
 from embodied_pose.policy.flat_feet import flat_feet
 from embodied_pose.policy.foot_lock import FootLock, FootLockConfig
+from embodied_pose.policy.swing_clearance import SwingClearanceConfig, swing_clearance
 from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
 from embodied_pose.root_kalman import RootKalmanConfig, RootKalmanFilter
@@ -66,6 +67,8 @@ class EstimatorConfig:
     # which ankles stand still in the image (embodied_pose.contact_cue): the MPG's floor row and stance
     # anchor and the foot lock leave a moving one free to swing
     contact_cue: ContactCueConfig = field(default_factory=ContactCueConfig)
+    # a simulated foot that must travel to its target is lifted over the floor (policy.swing_clearance)
+    swing_clearance: SwingClearanceConfig = field(default_factory=SwingClearanceConfig)
     root_filter: RootKalmanConfig = field(default_factory=RootKalmanConfig)
     physics: bool = True
     occupancy: bool = True
@@ -280,6 +283,11 @@ class Estimator:
         if self.foot_lock is not None:
             moving = None if contact is None else (contact == 0.0)[::-1]  # (R, L) ankles -> (left, right) legs
             target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, moving)
+        if self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled:
+            still = None if contact is None else (contact == 1.0)[::-1]
+            target, target_joints, rotations = swing_clearance(
+                self.body, target, target_joints, rotations, self.sim.joints()[[7, 8]], self.support, still,
+                self.config.swing_clearance)
         if self.config.flat_feet:
             target, target_joints = flat_feet(self.body, target, target_joints, rotations)
         elif self.foot_lock is not None:

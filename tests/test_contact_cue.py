@@ -31,16 +31,22 @@ def test_a_still_ankle_stands_and_a_moving_one_swings():
     np.testing.assert_array_equal(o, [1.0, 1.0])
 
 
-def test_missing_ankles_or_neck_are_unknown_and_reset_forgets():
+def test_a_dropped_detection_is_bridged_and_a_long_gap_is_unknown():
     cue = ContactCue(30.0)
-    for _ in range(5):
-        cue.update(_frame(300.0, 300.0))
-    gone = _frame(300.0, 300.0)
-    gone[ANKLE_KEYPOINTS[1], 2] = 0.0  # left ankle not seen: no body length, nothing known
-    assert np.isnan(cue.update(gone)).all()
+    for t in range(6):
+        cue.update(_frame(300.0, 300.0 + 10.0 * t))
+    gone = _frame(300.0, 360.0)
+    gone[ANKLE_KEYPOINTS[1], 2] = 0.0  # the left ankle not detected in this frame
+    np.testing.assert_array_equal(cue.update(gone), [1.0, 0.0])  # measured from its last sighting
+    gone = _frame(300.0, 370.0)
+    gone[ANKLE_KEYPOINTS[1]] = np.nan  # nor in the next: two frames without it
+    np.testing.assert_array_equal(cue.update(gone), [1.0, np.nan])
     no_neck = _frame(300.0, 300.0)
     no_neck[NECK_KEYPOINT] = np.nan
-    assert np.isnan(cue.update(no_neck)).all()
+    fresh = ContactCue(30.0)
+    for _ in range(6):
+        out = fresh.update(no_neck)  # no frame shows the body length
+    assert np.isnan(out).all()
     cue.reset()
     assert np.isnan(cue.update(_frame(300.0, 300.0))).all()
     with pytest.raises(ValueError, match=r"\(12, 3\)"):

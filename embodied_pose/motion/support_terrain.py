@@ -6,6 +6,9 @@ feet stand on. `support_terrain` finds each foot's stances (ankle and toe slower
 least `min_frames` frames), takes the stance's sole height (the lowest of ankle and toe above their
 rest heights, i.e. above a flat-footed stance) and puts a box from the floor up to it, oriented along
 the foot, covering heel to toe with a margin. Stances within `min_height` of the floor get none.
+The margin (10 cm) makes a stone a block a foot can land on a little off the recorded footprint (with
+3 cm the simulated feet of the estimates missed the stones and stood beside them); more would reach
+under the other foot's swing on CMU 03_01 (15 cm: 4 cm into a box).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def stance_intervals(speed: np.ndarray, threshold: float, min_frames: int) -> li
 
 
 def support_terrain(motion: Motion, *, speed: float = 0.3, min_frames: int = 4, min_height: float = 0.03,
-                    margin: float = 0.03) -> tuple[Box, ...]:
+                    margin: float = 0.1) -> tuple[Box, ...]:
     """Boxes under the motion's raised stances (see the module docstring).
 
     Args:
