@@ -7,7 +7,10 @@ frames per second (detector excluded) and milliseconds per stage, physics on and
 Accuracy (`--accuracy`): every walking clip of ../shared/data/mocap/cmu, placed in a built-in scene,
 3 seeds of camera and noise, init auto, the true body shape given; the embodied estimator (physics)
 side by side with the kinematic-only baseline (the same MPG loop without physics). Also how often the
-automatic initialisation lands within 0.3 m (mean joint distance) of the truth.
+automatic initialisation lands within 0.3 m (mean joint distance) of the truth. The shipped pose
+prior is fitted to the non-walk clips and the walks of every subject but 02 (scripts/train_pose_prior.py),
+so the walks of subjects 03, 05, 06 and 07 are estimated with priors fitted the same way without their
+own subject's walks (leave one subject out): no clip is measured with a prior that saw its subject walk.
 
 Usage::
 
@@ -17,6 +20,8 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -47,7 +52,9 @@ from embodied_pose.root_kalman import RootKalmanConfig
 from embodied_pose.scene import Scene, builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
-WALKS = ("02_01", "05_01", "02_02", "03_01", "03_02", "06_01") + tuple(f"07_{i:02d}" for i in range(1, 13))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from train_pose_prior import PRIOR_WALK_SUBJECTS, WALKS, fit_prior_to, subject  # noqa: E402
+
 # CMU subject 03 walks on uneven terrain: its feet stand at several heights (its scenes get boxes under them)
 UNEVEN_TERRAIN = ("03_01", "03_02")
 COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "ground_pen_freq",
@@ -113,8 +120,19 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
     per_clip = []
     jobs = [(c, s) for c in clips for s in range(seeds)]
     motions = {}
+    held_out_priors: dict[str, str] = {}  # subject -> npz of a prior that never saw its walks
+    scratch = tempfile.TemporaryDirectory()
     with tqdm(total=len(jobs), unit="run", desc="accuracy") as bar:
         for clip, seed in jobs:
+            config = base
+            if base.pose_prior == "default" and subject(clip) in PRIOR_WALK_SUBJECTS:
+                # the shipped prior saw this subject's walks: use one fitted to the other subjects' instead
+                if subject(clip) not in held_out_priors:
+                    others = sorted({subject(c) for c in WALKS} - {subject(clip)})
+                    path = Path(scratch.name) / f"prior_without_{subject(clip)}.npz"
+                    fit_prior_to(others, progress=False).save(path)
+                    held_out_priors[subject(clip)] = str(path)
+                config = replace(base, pose_prior=held_out_priors[subject(clip)])
             scene_name = scenes[seed % len(scenes)]
             key = (clip, scene_name)
             if key not in motions:
@@ -123,7 +141,7 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
                                 else (placed, builtin_scene(scene_name)))
             motion, scene = motions[key]
             for physics, name in ((True, "embodied (physics)"), (False, "kinematic baseline")):
-                m, _ = run(motion, scene, seed, physics, base)
+                m, _ = run(motion, scene, seed, physics, config)
                 rows[name].append(m)
                 per_clip.append({"clip": clip, "seed": seed, "scene": scene.name, "method": name,
                                  **{k: m[k] for k in (*COLUMNS, "init_error_m")}})
@@ -139,6 +157,7 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
               + ", ".join(f"{k} {format_metric_value(v, METRIC_UNITS[k])}" for k, v in m.items()))
     print(f"auto-init within 0.3 m of the truth: {init_ok:.0%} of {len(jobs)} runs "
           f"({len(clips)} clips x {seeds} seeds)")
+    scratch.cleanup()
     return {"means": means, "means_flat_ground": flat, "init_within_0.3m": init_ok, "runs": per_clip, "clips": clips,
             "seeds": seeds}
 
@@ -194,6 +213,8 @@ def main() -> None:
     parser.add_argument("--no-swing-clearance", action="store_true", help="simulated feet not lifted on their way")
     parser.add_argument("--swing-gain", type=float, default=SwingClearanceConfig().gain)
     parser.add_argument("--swing-max-lift", type=float, default=SwingClearanceConfig().max_lift)
+    parser.add_argument("--upright-tilt", type=float, default=MPGConfig().upright_forward_tilt,
+                        help="rad: the forward tilt of the pelvis up axis the upright prior holds")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--flat-floor", action="store_true",
                         help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
@@ -202,6 +223,7 @@ def main() -> None:
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma,
                     pose_prior_weight=args.pose_prior_weight, swing_sigma=args.swing_sigma,
+                    upright_forward_tilt=args.upright_tilt,
                     swing_height=args.swing_height)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),

@@ -76,6 +76,7 @@ class MPGConfig:
     stance_sigma: float = 0.05  # m: a stance-ankle slide of stance_sigma costs as much as 1 px (0: off)
     stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
     upright_sigma: float = 0.025  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
+    upright_forward_tilt: float = 0.0  # rad: the pelvis up axis the upright prior holds, tilted towards its heading
     # an ankle the contact cue says moves swings: held at least swing_height above its rest height over the
     # support, swing_sigma (m) below that costs 1 px (0: off); the image then places it along its ray
     swing_height: float = 0.06
@@ -279,10 +280,15 @@ class MultiStepProjectionGradient:
                         rows.append(J[_ANKLES[side], 2, :] * swing_scale)
             if cfg.upright_sigma > 0:
                 # the pelvis up axis u = R e_z leans by (u_x, u_y); du = -skew(u) J_l(r) dr
-                up = axis_angle_to_matrix(q[3:6])[:, 2]
+                R_root = axis_angle_to_matrix(q[3:6])
+                up = R_root[:, 2]
                 d_up = np.zeros((2, POSE_DIM))
                 d_up[:, 3:6] = (-skew(up) @ left_jacobian(q[3:6]))[:2] * upright_scale
-                res.extend(up[:2] / cfg.upright_sigma)
+                lean = up[:2]
+                if cfg.upright_forward_tilt:  # the held axis leans towards the heading (treated as fixed)
+                    forward = R_root[:2, 0] / max(float(np.linalg.norm(R_root[:2, 0])), 1e-9)
+                    lean = lean - np.sin(cfg.upright_forward_tilt) * forward
+                res.extend(lean / cfg.upright_sigma)
                 rows.extend(d_up)
             res_px = np.asarray(res)
             loss = self._loss(px, obs, w, q, q0, root_orientation_cue, cue_weight, res_px)

@@ -1,5 +1,8 @@
-"""Fit the shipped pose prior (embodied_pose/data/pose_prior_cmu.npz) to the CMU clips that are not in the
-walking accuracy benchmark (bench/bench_estimator.py WALKS), so the bench measures it on unseen motion.
+"""Fit the shipped pose prior (embodied_pose/data/pose_prior_cmu.npz) to the CMU clips that are not
+benchmark walks plus the walks of every subject but 02 (the demo's clip is 02_01). The benchmark
+(bench/bench_estimator.py) estimates subject 02's walks with it and every other subject's with a prior
+fitted the same way to the non-walks and the walks of the other subjects (`fit_prior_to`): leave one
+subject out, so that no walk is measured with a prior that saw its subject walk.
 
 Usage::
 
@@ -9,21 +12,42 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from embodied_pose.motion.retarget import retarget_file
-from embodied_pose.pose_prior import DEFAULT_PRIOR_PATH, fit_pose_prior
+from embodied_pose.pose_prior import DEFAULT_PRIOR_PATH, PosePrior, fit_pose_prior
 
 ROOT = Path(__file__).resolve().parents[1]
 CMU = ROOT / ".." / "shared" / "data" / "mocap" / "cmu"
 # (file, ASF skeleton for an AMC motion) - every CMU clip of ../shared that is not a benchmark walk
-TRAINING = (("01_01.bvh", None), ("01_08.bvh", None), ("02_03.bvh", None), ("02_04.bvh", None),
-            ("02_06.bvh", None), ("05_06.bvh", None), ("06_02.bvh", None), ("11_01.amc", "11.asf"),
-            ("60_10.bvh", None), ("61_10.bvh", None))
+NON_WALKS = (("01_01.bvh", None), ("01_08.bvh", None), ("02_03.bvh", None), ("02_04.bvh", None),
+             ("02_06.bvh", None), ("05_06.bvh", None), ("06_02.bvh", None), ("11_01.amc", "11.asf"),
+             ("60_10.bvh", None), ("61_10.bvh", None))
+#: the subjects whose benchmark walks the shipped prior is fitted to (subject 02's stay unseen: the demo's)
+PRIOR_WALK_SUBJECTS = ("03", "05", "06", "07")
+#: the benchmark's walking clips (bench/bench_estimator.py imports them from here)
+WALKS = ("02_01", "05_01", "02_02", "03_01", "03_02", "06_01") + tuple(f"07_{i:02d}" for i in range(1, 13))
+
+
+def subject(clip: str) -> str:
+    """CMU subject of a clip name ("07_03" -> "07")."""
+    return clip.split("_")[0]
+
+
+def fit_prior_to(walk_subjects: Sequence[str], shrinkage: float = 0.01, cmu: Path = CMU,
+                 progress: bool = True) -> PosePrior:
+    """A pose prior fitted to every non-walk clip and the benchmark walks of `walk_subjects`. -> PosePrior"""
+    files = list(NON_WALKS) + [(f"{c}.bvh", None) for c in WALKS if subject(c) in walk_subjects]
+    poses, names = [], []
+    for name, asf in tqdm(files, unit="clip", desc="retarget", disable=not progress):
+        motion = retarget_file(cmu / (asf if asf else name), amc=cmu / name if asf else None)
+        poses.append(motion.pose)
+        names.append(Path(name).stem)
+    return fit_pose_prior(np.concatenate(poses), shrinkage=shrinkage, clips=tuple(names))
 
 
 def main() -> None:
@@ -31,20 +55,10 @@ def main() -> None:
     parser.add_argument("--shrinkage", type=float, default=0.01, help="rad^2 added to the covariance diagonal")
     parser.add_argument("--out", type=Path, default=DEFAULT_PRIOR_PATH)
     args = parser.parse_args()
-    sys.path.insert(0, str(ROOT / "bench"))
-    from bench_estimator import WALKS  # the held-out clips
-
-    poses, names = [], []
-    for name, asf in tqdm(TRAINING, unit="clip", desc="retarget"):
-        assert Path(name).stem not in WALKS, name
-        path = CMU / (asf if asf else name)
-        motion = retarget_file(path, amc=CMU / name if asf else None)
-        poses.append(motion.pose)
-        names.append(Path(name).stem)
-    prior = fit_pose_prior(np.concatenate(poses), shrinkage=args.shrinkage, clips=tuple(names))
+    prior = fit_prior_to(PRIOR_WALK_SUBJECTS, args.shrinkage)
     prior.save(args.out)
     std = np.sqrt(np.diag(np.linalg.inv(prior.precision)))
-    print(f"{prior.frames} frames of {len(names)} clips -> {args.out}; joint rotation std "
+    print(f"{prior.frames} frames of {len(prior.clips)} clips -> {args.out}; joint rotation std "
           f"{np.degrees(std.min()):.1f}..{np.degrees(std.max()):.1f} deg")
 
 

@@ -41,7 +41,9 @@ def test_bad_training_data_and_files_are_clear_errors(tmp_path):
 
 def test_shipped_prior_prefers_a_real_walk_to_a_knee_bent_the_wrong_way():
     prior = load_pose_prior()
-    assert "02_01" not in prior.clips and len(prior.clips) >= 5  # fitted without the benchmark walks
+    # fitted without subject 02's walks (the demo's clip is 02_01), with the other subjects'
+    assert not {"02_01", "02_02"} & set(prior.clips)
+    assert {"03_01", "05_01", "06_01", "07_03"} <= set(prior.clips) and len(prior.clips) >= 5
     walk = retarget_file(demo_clip_path())
     pose = walk.pose[20].copy()
     wrong = pose.copy()
