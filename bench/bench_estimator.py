@@ -179,6 +179,8 @@ def main() -> None:
                         help="bound of the residual root force (fraction of body weight)")
     parser.add_argument("--max-torque", type=float, default=ControllerConfig().max_torque,
                         help="bound of the residual root torque (fraction of m g h)")
+    parser.add_argument("--max-sag", type=float, default=ControllerConfig().joint_max_sag,
+                        help="rad a hinge may sag under its gravity load (sets the joint gains)")
     parser.add_argument("--no-root-filter", action="store_true", help="switch off the root Kalman filter")
     parser.add_argument("--keypoint-sigma", type=float, default=RootKalmanConfig().keypoint_sigma_px,
                         help="root filter: 2D error of one keypoint (px)")
@@ -227,7 +229,8 @@ def main() -> None:
                     swing_height=args.swing_height)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
-                           controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque),
+                           controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque,
+                                              joint_max_sag=args.max_sag),
                            root_filter=RootKalmanConfig(enabled=not args.no_root_filter,
                                                         keypoint_sigma_px=args.keypoint_sigma,
                                                         acceleration_sigma=args.acceleration_sigma),

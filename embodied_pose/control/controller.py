@@ -133,7 +133,9 @@ class ControllerConfig:
     force 0.05 m g and torque 155 N m on average. Changing one value at a time:
     - joint_max_sag 0.2 (0.05: 2 failures, 3.3 cm): gravity compensation and support carry the loads, and
       softer hinges let a swing foot that scuffs the floor give way instead of sticking; stance_gains off:
-      7 failures;
+      7 failures. With the estimator's targets (the accuracy bench, bench/RESULTS.md) 0.3 is the default:
+      a simulated foot that meets a stone's edge gives way instead of tipping the body (SR 0.926 with 0.1
+      and 0.2, 0.963 / 0.981 / 0.963 with 0.25 / 0.3 / 0.4; MPJPE 83.2, 82.7, 82.6, 83.3, 83.8 mm);
     - residual PD soft (root_omega 10 rad/s, a 0.1 s time constant: it corrects drift, the legs do the
       walking), orientation 20 rad/s (10: 4.3 cm); support PD stiff, 60 rad/s (40: 2.8 cm), it is physical;
       without support forces 36 failures and a residual of 0.36 m g;
@@ -151,7 +153,7 @@ class ControllerConfig:
 
     joint_omega: float = 40.0
     joint_zeta: float = 1.0
-    joint_max_sag: float = 0.2
+    joint_max_sag: float = 0.3
     stance_gains: bool = True
     joint_gain_scale: float = 1.0
     implicit_spring: bool = False
