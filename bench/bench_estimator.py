@@ -215,6 +215,7 @@ def main() -> None:
     parser.add_argument("--no-swing-clearance", action="store_true", help="simulated feet not lifted on their way")
     parser.add_argument("--swing-gain", type=float, default=SwingClearanceConfig().gain)
     parser.add_argument("--swing-max-lift", type=float, default=SwingClearanceConfig().max_lift)
+    parser.add_argument("--swing-min-distance", type=float, default=SwingClearanceConfig().min_distance)
     parser.add_argument("--upright-tilt", type=float, default=MPGConfig().upright_forward_tilt,
                         help="rad: the forward tilt of the pelvis up axis the upright prior holds")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
@@ -238,7 +239,8 @@ def main() -> None:
                            flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
                            swing_clearance=SwingClearanceConfig(enabled=not args.no_swing_clearance,
-                                                                gain=args.swing_gain, max_lift=args.swing_max_lift),
+                                                                gain=args.swing_gain, max_lift=args.swing_max_lift,
+                                                                min_distance=args.swing_min_distance),
                            contact_cue=ContactCueConfig(enabled=not args.no_contact_cue, still_speed=args.still_speed),
                            init_with_prior=args.init_with_prior,
                            init=InitConfig(place_without_arms=not args.init_with_arms),
