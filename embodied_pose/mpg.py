@@ -64,7 +64,7 @@ class MPGConfig:
     posture_weight: float = 1e-3  # the same pull on the observed joints (depth ambiguities resolve towards standing)
     # weight of a learned pose prior's Mahalanobis penalty (embodied_pose.pose_prior; used when the MPG is
     # given a prior, and then replaces the posture pull on the observed joints)
-    pose_prior_weight: float = 5e-5
+    pose_prior_weight: float = 3.5e-5
     unobserved_stay_weight: float = 1e-2
     damping: float = 1e-6  # Levenberg-Marquardt diagonal
     max_rotation_step: float = 0.5  # rad, largest change of one dof in one descent step
