@@ -8,9 +8,9 @@ Accuracy (`--accuracy`): every walking clip of ../shared/data/mocap/cmu, placed 
 3 seeds of camera and noise, init auto, the true body shape given; the embodied estimator (physics)
 side by side with the kinematic-only baseline (the same MPG loop without physics). Also how often the
 automatic initialisation lands within 0.3 m (mean joint distance) of the truth. The shipped pose
-prior is fitted to the non-walk clips and the walks of every subject but 02 (scripts/train_pose_prior.py),
-so the walks of subjects 03, 05, 06 and 07 are estimated with priors fitted the same way without their
-own subject's walks (leave one subject out): no clip is measured with a prior that saw its subject walk.
+prior is fitted to the non-walk clips and the walks of every subject but 02 (scripts/train_pose_prior.py);
+each clip whose subject the configured prior saw (any clip of it, from the prior's `clips`) is estimated
+with a prior fitted the same way without any clip of its subject (leave one subject out).
 
 Usage::
 
@@ -48,12 +48,13 @@ from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.policy import PolicyConfig
 from embodied_pose.policy.foot_lock import FootLockConfig
 from embodied_pose.policy.swing_clearance import SwingClearanceConfig
+from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.root_kalman import RootKalmanConfig
 from embodied_pose.scene import Scene, builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-from train_pose_prior import PRIOR_WALK_SUBJECTS, WALKS, fit_prior_to, subject  # noqa: E402
+from train_pose_prior import WALKS, fit_prior_to, subject  # noqa: E402
 
 # CMU subject 03 walks on uneven terrain: its feet stand at several heights (its scenes get boxes under them)
 UNEVEN_TERRAIN = ("03_01", "03_02")
@@ -120,17 +121,21 @@ def accuracy(seeds: int, scenes: tuple[str, ...], base: EstimatorConfig, only: t
     per_clip = []
     jobs = [(c, s) for c in clips for s in range(seeds)]
     motions = {}
-    held_out_priors: dict[str, str] = {}  # subject -> npz of a prior that never saw its walks
+    held_out_priors: dict[str, str] = {}  # subject -> npz of a prior that never saw it
+    prior_subjects = set()  # the subjects the configured prior was fitted to (any of their clips)
+    if base.pose_prior:
+        prior = load_pose_prior() if base.pose_prior == "default" else load_pose_prior(base.pose_prior)
+        prior_subjects = {subject(c) for c in prior.clips}
     scratch = tempfile.TemporaryDirectory()
     with tqdm(total=len(jobs), unit="run", desc="accuracy") as bar:
         for clip, seed in jobs:
             config = base
-            if base.pose_prior == "default" and subject(clip) in PRIOR_WALK_SUBJECTS:
-                # the shipped prior saw this subject's walks: use one fitted to the other subjects' instead
+            if subject(clip) in prior_subjects:
+                # the prior saw this subject move: use one fitted the same way without any of its clips
                 if subject(clip) not in held_out_priors:
-                    others = sorted({subject(c) for c in WALKS} - {subject(clip)})
+                    others = sorted({subject(c) for c in clips} - {subject(clip)})
                     path = Path(scratch.name) / f"prior_without_{subject(clip)}.npz"
-                    fit_prior_to(others, progress=False).save(path)
+                    fit_prior_to(others, progress=False, without_subject=subject(clip)).save(path)
                     held_out_priors[subject(clip)] = str(path)
                 config = replace(base, pose_prior=held_out_priors[subject(clip)])
             scene_name = scenes[seed % len(scenes)]

@@ -58,10 +58,10 @@ class ContactCue:
         """Take frame t's keypoints (12, 3) = (x, y, confidence). -> (2,) float for (R_ankle, L_ankle):
         1.0 still (standing), 0.0 moving, NaN unknown.
 
-        An ankle missing in a frame or two (a dropped or occluded detection) is measured between its
-        latest sighting (at most one frame old) and the latest one at least `frames` before that (at
-        most 2 `frames`), per frame of the gap; unknown when either is missing, or no frame of the
-        history shows the neck and both ankles (the body length)."""
+        An ankle is measured between its latest sighting (this frame or the one before: a detection
+        dropped for one frame is bridged) and the latest one at least `frames` before that (at most 2
+        `frames`), per frame of the gap; unknown when either is missing, or no frame of the history
+        shows the neck and both ankles (the body length)."""
         kp = np.asarray(keypoints, dtype=float)
         if kp.shape != (12, 3):
             raise ValueError(f"ContactCue: keypoints must be (12, 3), got {kp.shape}")

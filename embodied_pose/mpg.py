@@ -202,8 +202,9 @@ class MultiStepProjectionGradient:
         prior is centred on (default q_t); root_prior = (centre (3,), information (3, 3) in pixels^2 per m^2)
         replaces the weak tie of the root translation to the start (a root filter's prediction). phi is
         always relative to q_t. contact (2,) for (R_ankle, L_ankle): 1 the ankle is still in the image,
-        0 it moves, NaN unknown (`embodied_pose.contact_cue`): a moving ankle is neither the stance anchor
-        nor the one the floor row holds on its support, unless both move. -> MPGResult"""
+        0 it moves, NaN unknown (`embodied_pose.contact_cue`): a moving ankle is not the stance anchor
+        (when both move there is none) and not the one the floor row holds on its support (when both
+        move, the lower one is). -> MPGResult"""
         cfg = self.config
         cue_weight = cfg.cue_weight * float(cue_confidence)
         q_state = check_pose(pose, "MPG pose").copy()

@@ -8,9 +8,8 @@ The shipped prior (`embodied_pose/data/pose_prior_cmu.npz`) is fitted by `script
 to the CMU clips that are *not* in the walking accuracy benchmark (jumps, runs, dance, a soccer kick,
 bending over, dribbling, salsa) and to the benchmark walks of every subject but 02 (the demo's clip is
 subject 02's). Without walks its mean leaned the body forwards (bending and playground clips). The
-bench estimates the walks of subjects 03, 05, 06 and 07 with priors fitted the same way without their
-own subject's walks (leave one subject out), so no clip is measured with a prior that saw its subject
-walk.
+bench estimates each subject's walks with a prior fitted the same way without any clip of that subject
+(leave one subject out), so no clip is measured with a prior that saw its subject move.
 
 Prior npz fields: ``mean`` (69,), ``precision`` (69, 69), ``shrinkage`` (rad^2), ``frames`` (int),
 ``clips`` (str, comma-separated), ``format`` = "embodied-pose-pose-prior".

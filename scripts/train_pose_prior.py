@@ -1,8 +1,8 @@
 """Fit the shipped pose prior (embodied_pose/data/pose_prior_cmu.npz) to the CMU clips that are not
 benchmark walks plus the walks of every subject but 02 (the demo's clip is 02_01). The benchmark
-(bench/bench_estimator.py) estimates subject 02's walks with it and every other subject's with a prior
-fitted the same way to the non-walks and the walks of the other subjects (`fit_prior_to`): leave one
-subject out, so that no walk is measured with a prior that saw its subject walk.
+(bench/bench_estimator.py) estimates each subject's walks with a prior fitted the same way without any
+clip of that subject (`fit_prior_to(..., without_subject=...)`): leave one subject out, so that no walk
+is measured with a prior that saw its subject move.
 
 Usage::
 
@@ -39,9 +39,11 @@ def subject(clip: str) -> str:
 
 
 def fit_prior_to(walk_subjects: Sequence[str], shrinkage: float = 0.01, cmu: Path = CMU,
-                 progress: bool = True) -> PosePrior:
-    """A pose prior fitted to every non-walk clip and the benchmark walks of `walk_subjects`. -> PosePrior"""
+                 progress: bool = True, without_subject: str | None = None) -> PosePrior:
+    """A pose prior fitted to every non-walk clip and the benchmark walks of `walk_subjects`, leaving out
+    every clip of `without_subject` (its non-walks too) when given. -> PosePrior"""
     files = list(NON_WALKS) + [(f"{c}.bvh", None) for c in WALKS if subject(c) in walk_subjects]
+    files = [(name, asf) for name, asf in files if subject(Path(name).stem) != without_subject]
     poses, names = [], []
     for name, asf in tqdm(files, unit="clip", desc="retarget", disable=not progress):
         motion = retarget_file(cmu / (asf if asf else name), amc=cmu / name if asf else None)
