@@ -284,7 +284,9 @@ class Estimator:
             moving = None if contact is None else (contact == 0.0)[::-1]  # (R, L) ankles -> (left, right) legs
             target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, moving)
         if self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled:
-            still = None if contact is None else (contact == 1.0)[::-1]
+            still = np.zeros(2, dtype=bool) if contact is None else (contact == 1.0)[::-1]
+            if self.foot_lock is not None:  # a leg the lock has just bent onto its lock stands
+                still = still | np.array([lock is not None for lock in self.foot_lock.locks])
             target, target_joints, rotations = swing_clearance(
                 self.body, target, target_joints, rotations, self.sim.joints()[[7, 8]], self.support, still,
                 self.config.swing_clearance)

@@ -10,7 +10,7 @@ put straight above the target's, over the highest support on the straight way th
 a block clears its edge); the lift falls to zero as the simulated foot arrives, so it lands
 where the target's does. One foot at a time (the one with further to go), and only while the other
 simulated foot stands on its support (it carries the body); a foot the 2D contact cue calls still
-(standing) is not lifted.
+(standing), or that the foot lock holds, is not lifted.
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ def swing_clearance(body: Body, pose: np.ndarray, joints: np.ndarray, rotations:
 
     pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics; simulated_ankles (2, 3) the
     simulated body's left and right ankles (SMPL 7, 8); support: points (N, 3) -> height (N,) of the
-    surface under them; still (2,) bool per leg (left, right): the ankle stands still in the image.
+    surface under them; still (2,) bool per leg (left, right): the foot stands (the estimator: the 2D
+    contact cue sees it still, or the foot lock holds it), so it is not lifted.
     -> (pose (75,), joints (24, 3), rotations (24, 3, 3)), the joints below a lifted ankle not moved
     (recompute them, e.g. with `flat_feet`)
     """
