@@ -214,15 +214,10 @@ def main() -> None:
                         help="feet stand by their estimated height only, not by their stillness in the image")
     parser.add_argument("--still-speed", type=float, default=ContactCueConfig().still_speed,
                         help="body lengths per second under which an ankle is still in the image")
-    parser.add_argument("--swing-sigma", type=float, default=MPGConfig().swing_sigma,
-                        help="m below the swing height that costs 1 px for an ankle moving in the image (0: off)")
-    parser.add_argument("--swing-height", type=float, default=MPGConfig().swing_height)
     parser.add_argument("--no-swing-clearance", action="store_true", help="simulated feet not lifted on their way")
     parser.add_argument("--swing-gain", type=float, default=SwingClearanceConfig().gain)
     parser.add_argument("--swing-max-lift", type=float, default=SwingClearanceConfig().max_lift)
     parser.add_argument("--swing-min-distance", type=float, default=SwingClearanceConfig().min_distance)
-    parser.add_argument("--upright-tilt", type=float, default=MPGConfig().upright_forward_tilt,
-                        help="rad: the forward tilt of the pelvis up axis the upright prior holds")
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
     parser.add_argument("--flat-floor", action="store_true",
                         help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
@@ -230,9 +225,7 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     mpg = MPGConfig(stance_sigma=args.stance_sigma, posture_weight=args.posture, upright_sigma=args.upright_sigma,
-                    pose_prior_weight=args.pose_prior_weight, swing_sigma=args.swing_sigma,
-                    upright_forward_tilt=args.upright_tilt,
-                    swing_height=args.swing_height)
+                    pose_prior_weight=args.pose_prior_weight)
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque,

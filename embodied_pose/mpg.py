@@ -76,11 +76,6 @@ class MPGConfig:
     stance_sigma: float = 0.05  # m: a stance-ankle slide of stance_sigma costs as much as 1 px (0: off)
     stance_height: float = 0.03  # m: the lower ankle stands when within this of its support height
     upright_sigma: float = 0.025  # rad: a pelvis tilt from vertical of upright_sigma costs as much as 1 px (0: off)
-    upright_forward_tilt: float = 0.0  # rad: the pelvis up axis the upright prior holds, tilted towards its heading
-    # an ankle the contact cue says moves swings: held at least swing_height above its rest height over the
-    # support, swing_sigma (m) below that costs 1 px (0: off); the image then places it along its ray
-    swing_height: float = 0.06
-    swing_sigma: float = 0.0
     min_step_size: float = 1.0 / 64
     tolerance: float = 1e-2  # stop early when a step lowers the loss by less than this fraction
 
@@ -226,7 +221,6 @@ class MultiStepProjectionGradient:
 
         stance_scale = 1.0 / (max(cfg.stance_sigma, 1e-9) * self._focal)
         upright_scale = 1.0 / (max(cfg.upright_sigma, 1e-9) * self._focal)
-        swing_scale = 1.0 / (max(cfg.swing_sigma, 1e-9) * self._focal)
         # per frame, from the start pose: support height under each ankle, and the stance ankle (the lower
         # one, standing within stance_height of its support) with its horizontal position as an anchor
         frame_info: dict = {}
@@ -273,23 +267,12 @@ class MultiStepProjectionGradient:
             if anchor is not None:
                 res.extend((kp[anchor[0], :2] - anchor[1]) / cfg.stance_sigma)
                 rows.extend(J[anchor[0], :2, :] * stance_scale)
-            if cfg.swing_sigma > 0 and not moving.all():
-                for side in np.flatnonzero(moving):
-                    swing_target = float(frame_info["support"][side]) + self._ankle_height + cfg.swing_height
-                    if kp[_ANKLES[side], 2] < swing_target:  # one-sided: a higher foot is left alone
-                        res.append((kp[_ANKLES[side], 2] - swing_target) / cfg.swing_sigma)
-                        rows.append(J[_ANKLES[side], 2, :] * swing_scale)
             if cfg.upright_sigma > 0:
                 # the pelvis up axis u = R e_z leans by (u_x, u_y); du = -skew(u) J_l(r) dr
-                R_root = axis_angle_to_matrix(q[3:6])
-                up = R_root[:, 2]
+                up = axis_angle_to_matrix(q[3:6])[:, 2]
                 d_up = np.zeros((2, POSE_DIM))
                 d_up[:, 3:6] = (-skew(up) @ left_jacobian(q[3:6]))[:2] * upright_scale
-                lean = up[:2]
-                if cfg.upright_forward_tilt:  # the held axis leans towards the heading (treated as fixed)
-                    forward = R_root[:2, 0] / max(float(np.linalg.norm(R_root[:2, 0])), 1e-9)
-                    lean = lean - np.sin(cfg.upright_forward_tilt) * forward
-                res.extend(lean / cfg.upright_sigma)
+                res.extend(up[:2] / cfg.upright_sigma)
                 rows.extend(d_up)
             res_px = np.asarray(res)
             loss = self._loss(px, obs, w, q, q0, root_orientation_cue, cue_weight, res_px)
