@@ -68,7 +68,7 @@ class ContactCue:
         self._history.append(kp.copy())
         out = np.full(2, np.nan)
         frames = list(reversed(self._history))  # frames[age]
-        length = next((self._body_length(f) for f in frames if self._body_length(f) > 0), 0.0)
+        length = next((n for n in map(self._body_length, frames) if n > 0), 0.0)
         if not length > 0:
             return out
         limit = self.config.still_speed * length / self.fps  # px per frame

@@ -280,19 +280,20 @@ class Estimator:
         target = self.policy.step(q, mpg.phi, occ)
         fk = forward_kinematics(self.body, target)
         target_joints, rotations = fk.joints, fk.rotations
+        legs = np.full(2, np.nan) if contact is None else contact[::-1]  # (R, L) ankles -> (left, right) legs
         if self.foot_lock is not None:
-            moving = None if contact is None else (contact == 0.0)[::-1]  # (R, L) ankles -> (left, right) legs
-            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, moving)
-        if self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled:
-            still = np.zeros(2, dtype=bool) if contact is None else (contact == 1.0)[::-1]
+            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, legs == 0.0)
+        swing = self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled
+        if swing:
+            still = legs == 1.0
             if self.foot_lock is not None:  # a leg the lock has just bent onto its lock stands
-                still = still | np.array([lock is not None for lock in self.foot_lock.locks])
+                still |= np.array([lock is not None for lock in self.foot_lock.locks])
             target, target_joints, rotations = swing_clearance(
                 self.body, target, target_joints, rotations, self.sim.joints()[[7, 8]], self.support, still,
                 self.config.swing_clearance)
         if self.config.flat_feet:
             target, target_joints = flat_feet(self.body, target, target_joints, rotations)
-        elif self.foot_lock is not None:
+        elif self.foot_lock is not None or swing:
             target_joints = forward_kinematics(self.body, target).joints  # the toes of a bent leg
         if self.config.lift_targets:
             target, target_joints = self._lifted(target, target_joints)

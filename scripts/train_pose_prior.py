@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,13 @@ def subject(clip: str) -> str:
     return clip.split("_")[0]
 
 
+@cache
+def retargeted_poses(path: Path, amc: Path | None = None) -> np.ndarray:
+    """The poses (T, 75) of a CMU clip retargeted onto our skeleton, kept for the next fit (the bench
+    fits one prior per held-out subject from the same clips)."""
+    return retarget_file(path, amc=amc).pose
+
+
 def fit_prior_to(walk_subjects: Sequence[str], shrinkage: float = 0.01, cmu: Path = CMU,
                  progress: bool = True, without_subject: str | None = None) -> PosePrior:
     """A pose prior fitted to every non-walk clip and the benchmark walks of `walk_subjects`, leaving out
@@ -46,8 +54,7 @@ def fit_prior_to(walk_subjects: Sequence[str], shrinkage: float = 0.01, cmu: Pat
     files = [(name, asf) for name, asf in files if subject(Path(name).stem) != without_subject]
     poses, names = [], []
     for name, asf in tqdm(files, unit="clip", desc="retarget", disable=not progress):
-        motion = retarget_file(cmu / (asf if asf else name), amc=cmu / name if asf else None)
-        poses.append(motion.pose)
+        poses.append(retargeted_poses(cmu / (asf if asf else name), cmu / name if asf else None))
         names.append(Path(name).stem)
     return fit_pose_prior(np.concatenate(poses), shrinkage=shrinkage, clips=tuple(names))
 

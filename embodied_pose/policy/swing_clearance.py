@@ -3,7 +3,7 @@
 The MPG cannot see a swing foot's height (one view: lifted or farther away), so the target's swing
 ankle stays at its rest height, on the floor, while it moves forwards. A simulated foot that tracks it
 drags on the floor (friction), lands early behind the target and holds the body back. A walker lifts
-the foot instead. `swing_clearance` raises the target's ankle of each leg whose simulated ankle is
+the foot instead. `swing_clearance` raises the target's ankle of a leg whose simulated ankle is
 horizontally more than `min_distance` from the target's, by `gain` times the distance beyond that (at
 most `max_lift`), with the same analytic two-bone IK as the foot lock (hip and knee turned, the ankle
 put straight above the target's, over the highest support on the straight way there: a step up onto
@@ -37,7 +37,7 @@ class SwingClearanceConfig:
     gain: float = 0.5
     min_distance: float = 0.05
     max_lift: float = 0.1
-    support_height: float = 0.03  # m: the other simulated ankle must be this near its rest height over the support
+    support_height: float = 0.03
 
 
 def swing_clearance(body: Body, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
