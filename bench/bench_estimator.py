@@ -186,6 +186,8 @@ def main() -> None:
                         help="bound of the residual root torque (fraction of m g h)")
     parser.add_argument("--max-sag", type=float, default=ControllerConfig().joint_max_sag,
                         help="rad a hinge may sag under its gravity load (sets the joint gains)")
+    parser.add_argument("--root-rot-omega", type=float, default=ControllerConfig().root_rot_omega,
+                        help="rad/s of the residual root-orientation PD")
     parser.add_argument("--no-root-filter", action="store_true", help="switch off the root Kalman filter")
     parser.add_argument("--keypoint-sigma", type=float, default=RootKalmanConfig().keypoint_sigma_px,
                         help="root filter: 2D error of one keypoint (px)")
@@ -196,6 +198,10 @@ def main() -> None:
     parser.add_argument("--no-lift-targets", action="store_true", help="leave sunk targets in the floor")
     parser.add_argument("--no-flat-feet", action="store_true", help="leave the unobserved ankles to the MPG")
     parser.add_argument("--no-foot-lock", action="store_true", help="let the targets' stance feet slide")
+    parser.add_argument("--no-ray-fusion", action="store_true",
+                        help="foot locks stay where the target touched down (no floor points of the ankle rays)")
+    parser.add_argument("--still-height", type=float, default=FootLockConfig().still_height,
+                        help="m above rest up to which an ankle still in the image is locked (0: contact height)")
     parser.add_argument("--stance-sigma", type=float, default=MPGConfig().stance_sigma,
                         help="MPG stance-ankle anchor (m per px; 0 = off)")
     parser.add_argument("--posture", type=float, default=MPGConfig().posture_weight,
@@ -229,12 +235,14 @@ def main() -> None:
     base = EstimatorConfig(mpg=mpg, policy=PolicyConfig(smoothing=args.smoothing, root_smoothing=args.root_smoothing,
                                                root_alpha=args.root_alpha, root_beta=args.root_beta),
                            controller=replace(ControllerConfig(), max_force=args.max_force, max_torque=args.max_torque,
-                                              joint_max_sag=args.max_sag),
+                                              joint_max_sag=args.max_sag, root_rot_omega=args.root_rot_omega),
                            root_filter=RootKalmanConfig(enabled=not args.no_root_filter,
                                                         keypoint_sigma_px=args.keypoint_sigma,
                                                         acceleration_sigma=args.acceleration_sigma),
                            physics_warmup_s=args.warmup, lift_targets=not args.no_lift_targets,
-                           flat_feet=not args.no_flat_feet, foot_lock=FootLockConfig(enabled=not args.no_foot_lock),
+                           flat_feet=not args.no_flat_feet,
+                           foot_lock=FootLockConfig(enabled=not args.no_foot_lock, ray_fusion=not args.no_ray_fusion,
+                                                    still_height=args.still_height),
                            heading_cue=HeadingCueConfig(enabled=not args.no_heading_cue), pose_prior=args.pose_prior,
                            swing_clearance=SwingClearanceConfig(enabled=not args.no_swing_clearance,
                                                                 gain=args.swing_gain, max_lift=args.swing_max_lift,

@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.kinematics import check_pose, forward_kinematics, keypoints_from_joints
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body
@@ -170,7 +171,7 @@ class Estimator:
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
-        self.foot_lock = FootLock(body, self.support, cfg.foot_lock) if cfg.foot_lock.enabled else None
+        self.foot_lock = FootLock(body, self.support, cfg.foot_lock, camera) if cfg.foot_lock.enabled else None
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
         self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None
@@ -282,7 +283,11 @@ class Estimator:
         target_joints, rotations = fk.joints, fk.rotations
         legs = np.full(2, np.nan) if contact is None else contact[::-1]  # (R, L) ankles -> (left, right) legs
         if self.foot_lock is not None:
-            target, target_joints, rotations = self.foot_lock.apply(target, target_joints, rotations, legs == 0.0)
+            ankles = np.asarray(keypoints, dtype=float)[[11, 10]]  # (left, right) legs
+            seen = keypoints_present(ankles, self.config.mpg.min_confidence)
+            target, target_joints, rotations = self.foot_lock.apply(
+                target, target_joints, rotations, legs == 0.0, legs == 1.0,
+                np.where(seen[:, None], ankles[:, :2], np.nan))
         swing = self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled
         if swing:
             still = legs == 1.0

@@ -8,9 +8,22 @@ target's root moves: the body trails the target by 4-12 cm along the walk, again
 Locking makes the target consistent with its root: when an ankle of the target comes within
 `contact_height` of its rest height over the support, its position is locked (on the support); while
 the ankle stays down, the hip and knee are turned by an analytic two-bone inverse kinematics so that the
-ankle reaches the lock from wherever the pelvis now is. A lock is released when the target lifts that
-ankle, when the target's own ankle is more than `release_distance` from the lock (the MPG sees the
-foot elsewhere) or when the leg cannot reach it.
+ankle reaches the lock from wherever the pelvis now is. An ankle the contact cue calls still in the
+image is down up to `still_height` (the MPG's stance ankle often stands 2-4 cm high: with
+`contact_height` alone the CMU walks' stance feet were locked in fewer frames). A lock is released when
+the target lifts that ankle, when the contact cue sees it move, when the target's own ankle is more
+than `release_distance` from the lock (the MPG sees the foot elsewhere) or when the leg cannot reach it.
+
+Ray fusion (with a camera): a lock starts where the target's ankle touched down, which the MPG places
+10-30 cm off in depth (monocular depth), but a still foot stands on a known surface: the viewing ray
+through its observed ankle meets the lock's horizontal plane (z = support + rest ankle height) near
+the true ankle. While the ankle stays still in the image, every frame's floor point is fused into the
+lock's horizontal position by information: the touchdown position counts with an isotropic
+`touchdown_sigma`, a floor point with ``ray_pixel_sigma * range / f`` across the ray and that divided
+by the sine of the ray's downward angle along its horizontal direction (a grazing ray says little about
+depth); a point further than `ray_gate` standard deviations (of both) from the current lock is an
+outlier (a misdetection) and is left out. The lock moves to the fused position; the leg bends to it.
+On the accuracy bench (bench/RESULTS.md) the locked stance ankles then stand where the camera sees them.
 
 Two-bone IK (hip H, knee K, ankle A, lock L; thigh l1 = |K - H|, shank l2 = |A - K|): the knee is
 turned about the normal of the leg plane until |A - H| = |L - H| (law of cosines; about the knee's
@@ -27,6 +40,7 @@ import numpy as np
 
 from embodied_pose.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 from embodied_pose.body.skeleton import Body
+from embodied_pose.camera import Camera
 
 # (hip, knee, ankle) for the left and the right leg, SMPL joint indices; the hips' parent is the pelvis
 LEGS = ((1, 4, 7), (2, 5, 8))
@@ -35,11 +49,20 @@ LEGS = ((1, 4, 7), (2, 5, 8))
 @dataclass(frozen=True)
 class FootLockConfig:
     """contact_height (m): an ankle within this of its rest height over the support is down;
-    release_distance (m): a lock further than this from the target's own ankle is released."""
+    still_height (m): the same for an ankle the contact cue calls still (0: contact_height for it too);
+    release_distance (m): a lock further than this from the target's own ankle is released.
+    Ray fusion (module docstring; needs a camera): ray_pixel_sigma (px), the 2D error of one observed
+    ankle; touchdown_sigma (m), the horizontal error of the touchdown position the lock starts from;
+    ray_gate: a floor point further than this many standard deviations from the lock is an outlier."""
 
     enabled: bool = True
     contact_height: float = 0.015
     release_distance: float = 0.1
+    still_height: float = 0.05
+    ray_fusion: bool = True
+    ray_pixel_sigma: float = 3.0
+    touchdown_sigma: float = 0.1
+    ray_gate: float = 3.0
 
 
 def rotation_taking(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -101,28 +124,80 @@ def two_bone_ik(pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray, leg
     return out_pose, out_joints, out_rot
 
 
+def _inverse2(m: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive-definite (2, 2) matrix (closed form)."""
+    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    return np.array([[m[1, 1], -m[0, 1]], [-m[1, 0], m[0, 0]]]) / det
+
+
 class FootLock:
     """Causal foot locking of the targets: `reset()`, then `apply(...)` once per target."""
 
     def __init__(self, body: Body, support: Callable[[np.ndarray], np.ndarray],
-                 config: FootLockConfig | None = None) -> None:
-        """support: points (N, 3) -> height (N,) of the surface under them (floor or furniture)."""
-        self.body, self.support = body, support
+                 config: FootLockConfig | None = None, camera: Camera | None = None) -> None:
+        """support: points (N, 3) -> height (N,) of the surface under them (floor or furniture); camera:
+        the calibrated camera of the observed ankles (None: no ray fusion)."""
+        self.body, self.support, self.camera = body, support, camera
         self.config = config or FootLockConfig()
         self._ankle_rest = float(body.rest_joints[7, 2])
         self.locks: list[np.ndarray | None] = [None, None]
+        self._information: list[np.ndarray | None] = [None, None]  # (2, 2) of each lock's xy
+        self._vector: list[np.ndarray | None] = [None, None]  # (2,) information-weighted sum of its xy
+        self._surface = [0.0, 0.0]  # height of the surface each lock stands on
 
     def reset(self) -> None:
         """Forget the locks (a new sequence, or the simulation restarted)."""
         self.locks = [None, None]
+        self._information = [None, None]
+        self._vector = [None, None]
+
+    def _fuse_ray(self, side: int, pixel: np.ndarray) -> None:
+        """Fuse the point where the viewing ray through the observed ankle pixel (2,) meets the lock's
+        horizontal plane into the horizontal position of lock `side` (module docstring)."""
+        lock = self.locks[side]
+        cfg = self.config
+        if not np.all(np.isfinite(pixel)):
+            return
+        origin, direction = self.camera.rays(pixel)
+        horizontal = float(np.linalg.norm(direction[:2]))
+        if not (np.all(np.isfinite(direction)) and direction[2] < -1e-3 and horizontal > 1e-6):
+            return  # not looking down onto the plane
+        surface = self._surface[side]
+        distance = (surface + self._ankle_rest - origin[2]) / direction[2]  # to a standing ankle's plane
+        if distance <= 0:
+            return
+        point = origin[:2] + distance * direction[:2]
+        under = float(np.asarray(self.support(np.array([[point[0], point[1], lock[2]]])), dtype=float)[0])
+        if abs(under - surface) > 0.01:
+            return  # the ray meets that plane over another surface (beside a stone, on the next one)
+        u = direction[:2] / horizontal
+        across = cfg.ray_pixel_sigma * distance / float(self.camera.K[0, 0])  # m, perpendicular to the ray
+        along = across / -direction[2]  # m, along the ray's horizontal direction: a grazing ray says little
+        uu = np.outer(u, u)
+        info = uu / along**2 + (np.eye(2) - uu) / across**2
+        if self._information[side] is None:
+            self._information[side] = np.eye(2) / cfg.touchdown_sigma**2
+            self._vector[side] = self._information[side] @ lock[:2]
+        information, vector = self._information[side], self._vector[side]
+        d = point - _inverse2(information) @ vector
+        covariance = uu * along**2 + (np.eye(2) - uu) * across**2 + _inverse2(information)
+        if d @ _inverse2(covariance) @ d > cfg.ray_gate**2:
+            return
+        self._information[side] = information = information + info
+        self._vector[side] = vector = vector + info @ point
+        lock[:2] = _inverse2(information) @ vector
 
     def apply(self, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
-              moving: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              moving: np.ndarray | None = None, still: np.ndarray | None = None,
+              ankle_pixels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Lock, hold or release each foot of the target (module docstring).
 
         pose (75,); joints (24, 3), rotations (24, 3, 3) its forward kinematics; moving (2,) bool per leg
         of `LEGS` (left, right): that ankle moves in the image (`embodied_pose.contact_cue`), so it swings
-        whatever its height: it is not locked, and a lock it had is released.
+        whatever its height: it is not locked, and a lock it had is released; still (2,) bool: that ankle
+        stands still in the image, so it is down up to ``still_height`` and its lock fuses its rays (None:
+        not known, locks fuse every ray); ankle_pixels (2, 2): the observed ankles (left, right), NaN where
+        not seen, fused into held locks when the lock has a camera.
         -> (pose (75,), joints (24, 3), rotations (24, 3, 3)) with locked legs bent to their locks (the
         joints below the ankles not moved: recompute them, e.g. with `flat_feet`)
         """
@@ -130,6 +205,8 @@ class FootLock:
         ankles = joints[[leg[2] for leg in LEGS]]
         floor = np.asarray(self.support(ankles), dtype=float) + self._ankle_rest
         down = ankles[:, 2] - floor < cfg.contact_height
+        if still is not None and cfg.still_height > 0:
+            down |= np.asarray(still, dtype=bool) & (ankles[:, 2] - floor < cfg.still_height)
         if moving is not None:
             down &= ~np.asarray(moving, dtype=bool)
         for side, leg in enumerate(LEGS):
@@ -137,13 +214,20 @@ class FootLock:
             strayed = lock is not None and np.linalg.norm(lock[:2] - ankles[side, :2]) > cfg.release_distance
             if not down[side] or strayed:
                 self.locks[side] = None
+                self._information[side] = self._vector[side] = None
                 continue
             if lock is None:
                 self.locks[side] = np.array([ankles[side, 0], ankles[side, 1], max(floor[side], ankles[side, 2])])
+                self._surface[side] = float(floor[side] - self._ankle_rest)
+                self._information[side] = self._vector[side] = None
                 continue
+            fuse = cfg.ray_fusion and self.camera is not None and ankle_pixels is not None
+            if fuse and (still is None or bool(still[side])):
+                self._fuse_ray(side, np.asarray(ankle_pixels, dtype=float)[side])
             solved = two_bone_ik(pose, joints, rotations, leg, lock)
             if solved is None:
                 self.locks[side] = None
+                self._information[side] = self._vector[side] = None
                 continue
             pose, joints, rotations = solved
         return pose, joints, rotations

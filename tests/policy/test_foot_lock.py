@@ -6,6 +6,7 @@ import pytest
 from embodied_pose.body import Body
 from embodied_pose.body.kinematics import forward_kinematics
 from embodied_pose.body.skeleton import neutral_pose
+from embodied_pose.camera import Camera
 from embodied_pose.policy.foot_lock import LEGS, FootLock, FootLockConfig, rotation_taking, two_bone_ik
 
 
@@ -121,3 +122,91 @@ def test_an_ankle_moving_in_the_image_is_not_locked_and_loses_its_lock():
     out, _, _ = lock.apply(moved, fk.joints, fk.rotations, moving=np.array([False, True]))
     assert lock.locks[1] is None and lock.locks[0] is not None  # the right one starts to swing: released
     np.testing.assert_allclose(forward_kinematics(body, out).joints[8], fk.joints[8], atol=1e-9)
+
+
+def test_an_ankle_still_in_the_image_is_locked_a_few_centimetres_high_but_not_higher():
+    body = Body(1.75)
+    pose = neutral_pose(body, 0.0)
+    pose[2] += 0.03  # both ankles 3 cm above rest: too high by height alone (contact_height 1.5 cm)
+    fk = forward_kinematics(body, pose)
+    lock = FootLock(body, _floor, FootLockConfig())
+    lock.apply(pose, fk.joints, fk.rotations)
+    assert lock.locks == [None, None]
+    lock.apply(pose, fk.joints, fk.rotations, still=np.array([True, False]))
+    assert lock.locks[0] is not None and lock.locks[1] is None  # still in the image: down up to 5 cm
+    assert lock.locks[0][2] == pytest.approx(body.rest_joints[7, 2] + 0.03)  # not pulled into the floor
+    high = pose.copy()
+    high[2] += 0.05
+    fk = forward_kinematics(body, high)
+    lock.apply(high, fk.joints, fk.rotations, still=np.array([True, True]))
+    assert lock.locks == [None, None]  # 8 cm up is a lifted foot, still or not
+
+
+def _feet_and_camera(body):
+    """A standing pose, knees a little bent (the legs can reach a few cm further), both ankles at rest
+    height on the floor, and a camera 4 m away, 1.6 m up."""
+    truth = neutral_pose(body, 0.0)
+    goals = forward_kinematics(body, truth).joints[[7, 8]]
+    truth[2] -= 0.06
+    for leg, goal in zip(LEGS, goals, strict=True):
+        fk = forward_kinematics(body, truth)
+        truth = two_bone_ik(truth, fk.joints, fk.rotations, leg, goal)[0]
+    ankles = forward_kinematics(body, truth).joints[[7, 8]]
+    camera = Camera.look_at(np.array([0.5, -4.0, 1.6]), ankles.mean(0), 60.0, 1280, 720)
+    return truth, ankles, camera
+
+
+def _stand(body, lock, pose, frames, pixels_of, still=True):
+    """apply() the same target pose `frames` times; pixels_of(t) -> the (2, 2) observed ankles."""
+    fk = forward_kinematics(body, pose)
+    for t in range(frames):
+        lock.apply(pose, fk.joints, fk.rotations, still=np.array([still, still]), ankle_pixels=pixels_of(t))
+
+
+def test_a_lock_moves_to_where_the_camera_sees_the_still_ankle_on_the_floor():
+    """The target's feet touched down 9 cm nearer the camera (a depth error); the rays through the
+    observed ankles meet the floor plane at the true ankles, and the locks move there, on the floor."""
+    body = Body(1.75)
+    truth, ankles, camera = _feet_and_camera(body)
+    np.testing.assert_allclose(ankles[:, 2], body.rest_joints[7, 2], atol=1e-9)
+    pixels, _ = camera.project(ankles)
+    wrong = truth.copy()
+    wrong[1] -= 0.09
+    lock = FootLock(body, _floor, FootLockConfig(), camera=camera)
+    _stand(body, lock, wrong, 1, lambda t: pixels)  # touch down: locked where the target's ankles are
+    np.testing.assert_allclose(lock.locks[0][:2], ankles[0, :2] - [0.0, 0.09], atol=1e-9)
+    _stand(body, lock, wrong, 20, lambda t: pixels)
+    for side in range(2):
+        np.testing.assert_allclose(lock.locks[side][:2], ankles[side, :2], atol=0.005)
+        assert lock.locks[side][2] == pytest.approx(body.rest_joints[7, 2])
+    fk = forward_kinematics(body, wrong)
+    out, joints, _ = lock.apply(wrong, fk.joints, fk.rotations, still=np.array([True, True]), ankle_pixels=pixels)
+    np.testing.assert_allclose(joints[[7, 8]], ankles, atol=0.005)  # the legs reach the fused locks
+
+
+def test_ray_fusion_averages_pixel_noise_and_leaves_out_an_outlier_a_moving_or_an_unseen_ankle():
+    body = Body(1.75)
+    truth, ankles, camera = _feet_and_camera(body)
+    pixels, _ = camera.project(ankles)
+    wrong = truth.copy()
+    wrong[1] -= 0.06  # touched down 6 cm off
+    touchdown = forward_kinematics(body, wrong).joints[[7, 8], :2]
+    rng = np.random.default_rng(3)
+    noisy = [pixels + rng.normal(0.0, 3.0, pixels.shape) for _ in range(30)]  # 3 px: ~3 cm along the ray
+    lock = FootLock(body, _floor, FootLockConfig(), camera=camera)
+    _stand(body, lock, wrong, 30, lambda t: noisy[t])
+    for side in range(2):
+        assert np.linalg.norm(lock.locks[side][:2] - ankles[side, :2]) < 0.025
+    # a detection 25 px up the shin (~0.3 m further along the floor) once the lock has settled is left out
+    seen = [pixels] * 15 + [pixels + [[0.0, -25.0], [0.0, -25.0]]]
+    for gate, error in ((3.0, 0.001), (300.0, 0.01)):
+        lock = FootLock(body, _floor, FootLockConfig(ray_gate=gate), camera=camera)
+        _stand(body, lock, wrong, 16, lambda t: seen[t])
+        worst = max(np.linalg.norm(lock.locks[side][:2] - ankles[side, :2]) for side in range(2))
+        assert worst < error if gate == 3.0 else worst > error
+    for camera_given, pixels_of, still in ((camera, lambda t: np.full((2, 2), np.nan), True),  # not seen
+                                           (None, lambda t: pixels, True),  # no camera
+                                           (camera, lambda t: pixels, False)):  # not still in the image
+        lock = FootLock(body, _floor, FootLockConfig(), camera=camera_given)
+        _stand(body, lock, wrong, 5, pixels_of, still=still)
+        np.testing.assert_allclose([lk[:2] for lk in lock.locks], touchdown, atol=1e-9)
