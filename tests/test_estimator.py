@@ -161,3 +161,29 @@ def test_targets_are_lifted_out_of_the_floor(case):
             assert min(lowest) > -1e-9 and min(lowest) < 1e-6  # on the floor, not in it (and not floating)
         else:
             assert min(lowest) < -0.01  # the MPG's own targets put a foot into the floor
+
+
+def test_foot_locks_fused_with_the_ankle_rays_stand_nearer_the_true_feet(case):
+    """The estimator hands each leg's observed ankle to its own lock (ep12 11 = L_ankle, 10 = R_ankle):
+    on the demo walk the locks held while the contact cue sees the ankle still stand nearer the true
+    ankles with the rays fused than at the MPG's touchdown."""
+    from dataclasses import replace
+
+    scene, motion, camera, kp = case
+    truth = motion.joints()
+    error = {}
+    for fused in (True, False):
+        base = EstimatorConfig(physics=False)
+        config = replace(base, foot_lock=replace(base.foot_lock, ray_fusion=fused))
+        est = Estimator(camera, scene, motion.body, config, fps=motion.fps)
+        est.reset(motion.pose[0])
+        distances = []
+        for t in range(1, len(motion)):
+            est.step(kp[t])
+            for side, ankle in enumerate((7, 8)):  # LEGS: left, right
+                lock = est.foot_lock.locks[side]
+                if lock is not None:
+                    distances.append(np.linalg.norm(lock[:2] - truth[t, ankle, :2]))
+        assert len(distances) > 20
+        error[fused] = float(np.mean(distances))
+    assert error[True] < 0.85 * error[False]

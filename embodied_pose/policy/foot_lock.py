@@ -16,14 +16,19 @@ than `release_distance` from the lock (the MPG sees the foot elsewhere) or when 
 
 Ray fusion (with a camera): a lock starts where the target's ankle touched down, which the MPG places
 10-30 cm off in depth (monocular depth), but a still foot stands on a known surface: the viewing ray
-through its observed ankle meets the lock's horizontal plane (z = support + rest ankle height) near
-the true ankle. While the ankle stays still in the image, every frame's floor point is fused into the
-lock's horizontal position by information: the touchdown position counts with an isotropic
+through its observed ankle meets the horizontal plane of a standing ankle over the lock's surface
+(z = that surface's height + the rest ankle height) near the true ankle; a point over another surface
+(beside a stone, on the next one) is left out, and the lock keeps its height. While the ankle stays
+still in the image, every frame's floor point is fused into the lock's horizontal position by
+information: the touchdown position counts with an isotropic
 `touchdown_sigma`, a floor point with ``ray_pixel_sigma * range / f`` across the ray and that divided
 by the sine of the ray's downward angle along its horizontal direction (a grazing ray says little about
 depth); a point further than `ray_gate` standard deviations (of both) from the current lock is an
 outlier (a misdetection) and is left out. The lock moves to the fused position; the leg bends to it.
-On the accuracy bench (bench/RESULTS.md) the locked stance ankles then stand where the camera sees them.
+A correction beyond `release_distance` from the target's own ankle still releases the lock (the next
+touchdown starts over), so the fusion corrects errors up to ~10 cm. It needs the contact cue: without
+it no ankle is known to stand still and nothing is fused. On the accuracy bench (bench/RESULTS.md) the
+still height and the fusion take the MPJPE from 81.6 to 79.9 mm (physics), 73.9 to 72.1 (kinematic).
 
 Two-bone IK (hip H, knee K, ankle A, lock L; thigh l1 = |K - H|, shank l2 = |A - K|): the knee is
 turned about the normal of the leg plane until |A - H| = |L - H| (law of cosines; about the knee's
@@ -33,6 +38,7 @@ rotation that takes A onto L. The knee's swivel plane is the current one.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -125,7 +131,7 @@ def two_bone_ik(pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray, leg
 
 
 def _inverse2(m: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive-definite (2, 2) matrix (closed form)."""
+    """Inverse of an invertible (2, 2) matrix (closed form; here information and covariance matrices)."""
     det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
     return np.array([[m[1, 1], -m[0, 1]], [-m[1, 0], m[0, 0]]]) / det
 
@@ -171,7 +177,8 @@ class FootLock:
         if abs(under - surface) > 0.01:
             return  # the ray meets that plane over another surface (beside a stone, on the next one)
         u = direction[:2] / horizontal
-        across = cfg.ray_pixel_sigma * distance / float(self.camera.K[0, 0])  # m, perpendicular to the ray
+        focal = math.sqrt(float(self.camera.K[0, 0]) * float(self.camera.K[1, 1]))
+        across = cfg.ray_pixel_sigma * distance / focal  # m, perpendicular to the ray
         along = across / -direction[2]  # m, along the ray's horizontal direction: a grazing ray says little
         uu = np.outer(u, u)
         info = uu / along**2 + (np.eye(2) - uu) / across**2
@@ -196,7 +203,8 @@ class FootLock:
         of `LEGS` (left, right): that ankle moves in the image (`embodied_pose.contact_cue`), so it swings
         whatever its height: it is not locked, and a lock it had is released; still (2,) bool: that ankle
         stands still in the image, so it is down up to ``still_height`` and its lock fuses its rays (None:
-        not known, locks fuse every ray); ankle_pixels (2, 2): the observed ankles (left, right), NaN where
+        not known: locks fuse every ray; the estimator passes the contact cue's, all False without a cue,
+        so nothing is fused then); ankle_pixels (2, 2): the observed ankles (left, right), NaN where
         not seen, fused into held locks when the lock has a camera.
         -> (pose (75,), joints (24, 3), rotations (24, 3, 3)) with locked legs bent to their locks (the
         joints below the ankles not moved: recompute them, e.g. with `flat_feet`)

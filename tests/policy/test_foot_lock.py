@@ -210,3 +210,43 @@ def test_ray_fusion_averages_pixel_noise_and_leaves_out_an_outlier_a_moving_or_a
         lock = FootLock(body, _floor, FootLockConfig(), camera=camera_given)
         _stand(body, lock, wrong, 5, pixels_of, still=still)
         np.testing.assert_allclose([lk[:2] for lk in lock.locks], touchdown, atol=1e-9)
+
+
+def test_a_floor_point_is_trusted_more_across_the_ray_than_along_it():
+    """The camera looks along +y, 21 deg down: one exact ray corrects a touchdown error across the ray (x)
+    almost wholly, one along it (y, depth) less (the floor point's error along the ray is 1 / sin(21 deg)
+    = 2.8 times its error across)."""
+    body = Body(1.75)
+    truth, ankles, camera = _feet_and_camera(body)
+    pixels, _ = camera.project(ankles)
+    left = []
+    for axis in (0, 1):
+        wrong = truth.copy()
+        wrong[axis] -= 0.06
+        lock = FootLock(body, _floor, FootLockConfig(), camera=camera)
+        _stand(body, lock, wrong, 2, lambda t: pixels)  # touch down, then one ray
+        left.append(abs(lock.locks[0][axis] - ankles[0, axis]))
+    across, along = left
+    assert across < 0.003 and 0.004 < along < 0.012
+    assert along > 2.0 * across
+
+
+def test_a_floor_point_over_another_surface_is_not_fused():
+    """A step 20 cm high begins 3 cm before the true left ankle: the left foot's touchdown (6 cm nearer the
+    camera) is on the floor, the point where its ray meets the floor plane is over the step, so that
+    lock stays; the right foot's point is over the floor like its lock, and it moves."""
+    body = Body(1.75)
+    truth, ankles, camera = _feet_and_camera(body)
+    pixels, _ = camera.project(ankles)
+    edge = ankles[0, 1] - 0.03
+
+    def step(points):
+        return np.where(np.asarray(points)[..., 1] > edge, 0.2, 0.0)
+
+    wrong = truth.copy()
+    wrong[1] -= 0.06
+    lock = FootLock(body, step, FootLockConfig(), camera=camera)
+    _stand(body, lock, wrong, 10, lambda t: pixels)
+    touchdown = forward_kinematics(body, wrong).joints[[7, 8], :2]
+    np.testing.assert_allclose(lock.locks[0][:2], touchdown[0], atol=1e-9)
+    np.testing.assert_allclose(lock.locks[1][:2], ankles[1, :2], atol=0.005)
