@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from embodied_pose.body.keypoints import KEYPOINT_NAMES, MISSING_CONFIDENCE
+from embodied_pose.body.keypoints import KEYPOINT_NAMES, MISSING_CONFIDENCE, keypoints_present
 
 #: the ankles and the neck in the 12 keypoints; ankles in the order of `ContactCue.update`'s result
 ANKLE_KEYPOINTS = (KEYPOINT_NAMES.index("R_ankle"), KEYPOINT_NAMES.index("L_ankle"))
@@ -92,4 +92,4 @@ class ContactCue:
         return float(np.linalg.norm(frame[NECK_KEYPOINT, :2] - mid_ankle))
 
     def _seen(self, frame: np.ndarray, i: int) -> bool:
-        return bool(frame[i, 2] >= self.config.min_confidence and np.all(np.isfinite(frame[i])))
+        return bool(keypoints_present(frame[i], self.config.min_confidence))

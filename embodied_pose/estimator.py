@@ -30,7 +30,7 @@ from embodied_pose.body.kinematics import check_pose, forward_kinematics, keypoi
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
-from embodied_pose.contact_cue import ContactCue, ContactCueConfig
+from embodied_pose.contact_cue import ANKLE_KEYPOINTS, ContactCue, ContactCueConfig
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
@@ -282,19 +282,19 @@ class Estimator:
         fk = forward_kinematics(self.body, target)
         target_joints, rotations = fk.joints, fk.rotations
         legs = np.full(2, np.nan) if contact is None else contact[::-1]  # (R, L) ankles -> (left, right) legs
+        still = legs == 1.0
         if self.foot_lock is not None:
-            ankles = np.asarray(keypoints, dtype=float)[[11, 10]]  # (left, right) legs
+            ankles = np.asarray(keypoints, dtype=float)[list(ANKLE_KEYPOINTS[::-1])]  # (left, right) legs
             seen = keypoints_present(ankles, self.config.mpg.min_confidence)
             target, target_joints, rotations = self.foot_lock.apply(
-                target, target_joints, rotations, legs == 0.0, legs == 1.0,
-                np.where(seen[:, None], ankles[:, :2], np.nan))
+                target, target_joints, rotations, legs == 0.0, still, np.where(seen[:, None], ankles[:, :2], np.nan))
         swing = self.sim is not None and self._warmup_left == 0 and self.config.swing_clearance.enabled
         if swing:
-            still = legs == 1.0
+            standing = still.copy()
             if self.foot_lock is not None:  # a leg the lock has just bent onto its lock stands
-                still |= np.array([lock is not None for lock in self.foot_lock.locks])
+                standing |= np.array([lock is not None for lock in self.foot_lock.locks])
             target, target_joints, rotations = swing_clearance(
-                self.body, target, target_joints, rotations, self.sim.joints()[[7, 8]], self.support, still,
+                self.body, target, target_joints, rotations, self.sim.joints()[[7, 8]], self.support, standing,
                 self.config.swing_clearance)
         if self.config.flat_feet:
             target, target_joints = flat_feet(self.body, target, target_joints, rotations)

@@ -147,15 +147,12 @@ class FootLock:
         self.config = config or FootLockConfig()
         self._ankle_rest = float(body.rest_joints[7, 2])
         self.locks: list[np.ndarray | None] = [None, None]
-        self._information: list[np.ndarray | None] = [None, None]  # (2, 2) of each lock's xy
-        self._vector: list[np.ndarray | None] = [None, None]  # (2,) information-weighted sum of its xy
+        self._information = [np.eye(2), np.eye(2)]  # (2, 2) information of each lock's xy (set when locked)
         self._surface = [0.0, 0.0]  # height of the surface each lock stands on
 
     def reset(self) -> None:
         """Forget the locks (a new sequence, or the simulation restarted)."""
         self.locks = [None, None]
-        self._information = [None, None]
-        self._vector = [None, None]
 
     def _fuse_ray(self, side: int, pixel: np.ndarray) -> None:
         """Fuse the point where the viewing ray through the observed ankle pixel (2,) meets the lock's
@@ -182,17 +179,13 @@ class FootLock:
         along = across / -direction[2]  # m, along the ray's horizontal direction: a grazing ray says little
         uu = np.outer(u, u)
         info = uu / along**2 + (np.eye(2) - uu) / across**2
-        if self._information[side] is None:
-            self._information[side] = np.eye(2) / cfg.touchdown_sigma**2
-            self._vector[side] = self._information[side] @ lock[:2]
-        information, vector = self._information[side], self._vector[side]
-        d = point - _inverse2(information) @ vector
+        information = self._information[side]
+        d = point - lock[:2]  # the lock is the fused estimate so far
         covariance = uu * along**2 + (np.eye(2) - uu) * across**2 + _inverse2(information)
         if d @ _inverse2(covariance) @ d > cfg.ray_gate**2:
             return
-        self._information[side] = information = information + info
-        self._vector[side] = vector = vector + info @ point
-        lock[:2] = _inverse2(information) @ vector
+        self._information[side] = fused = information + info
+        lock[:2] = _inverse2(fused) @ (information @ lock[:2] + info @ point)
 
     def apply(self, pose: np.ndarray, joints: np.ndarray, rotations: np.ndarray,
               moving: np.ndarray | None = None, still: np.ndarray | None = None,
@@ -222,12 +215,11 @@ class FootLock:
             strayed = lock is not None and np.linalg.norm(lock[:2] - ankles[side, :2]) > cfg.release_distance
             if not down[side] or strayed:
                 self.locks[side] = None
-                self._information[side] = self._vector[side] = None
                 continue
             if lock is None:
                 self.locks[side] = np.array([ankles[side, 0], ankles[side, 1], max(floor[side], ankles[side, 2])])
                 self._surface[side] = float(floor[side] - self._ankle_rest)
-                self._information[side] = self._vector[side] = None
+                self._information[side] = np.eye(2) / cfg.touchdown_sigma**2
                 continue
             fuse = cfg.ray_fusion and self.camera is not None and ankle_pixels is not None
             if fuse and (still is None or bool(still[side])):
@@ -235,7 +227,6 @@ class FootLock:
             solved = two_bone_ik(pose, joints, rotations, leg, lock)
             if solved is None:
                 self.locks[side] = None
-                self._information[side] = self._vector[side] = None
                 continue
             pose, joints, rotations = solved
         return pose, joints, rotations
