@@ -19,10 +19,11 @@ controller (PPO, later) implements the same two methods.
    each hinge's distal subtree against gravity (and Coriolis forces), so the PD needs no error to carry
    an arm or a swing leg.
 3. **Support** (``support_forces``): the supporting contacts (feet on the floor, the seat under a sitting
-   body: humanoid-environment contacts with an upward normal, at the start of the frame) carry the body
-   weight m g plus a stiff PD force towards the target root position (``support_omega``), limited to a
-   friction cone (``support_friction``), delivered by hinge torques tau = -J^T S (Jacobian transpose of
-   the contact points, virtual model control): the legs push the ground, the ground pushes the body.
+   body: humanoid-environment contacts with an upward normal, at the start of the frame, on a point the
+   target does not lift off, ``support_lift``) carry the body weight m g plus a stiff PD force towards the
+   target root position (``support_omega``), limited to a friction cone (``support_friction``), delivered
+   by hinge torques tau = -J^T S (Jacobian transpose of the contact points, virtual model control): the
+   legs push the ground, the ground pushes the body.
    With (2) this is the exact static equilibrium tau = g(q) - J^T f of a body standing on its contacts.
    These are physical forces, not residual: without them the stance leg sags under the body's weight (a PD
    hinge needs an error to make torque) and the residual would hold the body up (~0.2 m g on the CMU walk).
@@ -122,7 +123,13 @@ class ControllerConfig:
     supports when its normal's z component is at least this (0.7: surfaces tilted up to 45 deg);
     support_friction: friction cone of the delivered force, below the contacts' friction 1.0 so the feet
     do not slip; support_max_force: cap of the delivered vertical force (in m g); support_cop_tolerance:
-    metres of centre-of-pressure error worth a unit change of a contact's share (see `_support_shares`).
+    metres of centre-of-pressure error worth a unit change of a contact's share (see `_support_shares`);
+    support_lift (m, 0: off): a contact point that the target places more than this above where it is (the
+    target lifts that foot off) does not support. Without it the toe of a push-off that the target lifts
+    keeps carrying the body (its share pushes it into the floor) and sticks: tracking the shipped CMU walk,
+    the left toe stayed down for 20 frames (mean joint error 0.3 m). 4 cm: the MPG's stance ankles stand up
+    to 5 cm high (`FootLockConfig.still_height`); 2 cm withdrew their support and lost balance (SR 0.89 on
+    the accuracy bench's seeds 3-5, bench/RESULTS.md), 6 cm let the toe stick again.
 
     Residual bounds: max_force as a fraction of the body weight m g, max_torque as a fraction of m g h
     (body weight times height; 0.6 m g h is ~700 N m for 1.75 m / 69 kg).
@@ -171,6 +178,7 @@ class ControllerConfig:
     support_friction: float = 0.5
     support_max_force: float = 3.0
     support_cop_tolerance: float = 0.01
+    support_lift: float = 0.04
     max_force: float = 0.5
     max_torque: float = 0.6
 
@@ -218,6 +226,7 @@ class _ModelSetup:
     targets: np.ndarray
     support_jac: np.ndarray
     jacp: np.ndarray
+    target_data: mujoco.MjData
 
 
 def _support_cone(force: np.ndarray, weight: float, mu: float, max_support: float, out: np.ndarray) -> None:
@@ -294,6 +303,7 @@ class ModelBasedController:
             targets=np.zeros((sim.substeps, model.nq)),
             support_jac=np.zeros((3, nv)),
             jacp=np.zeros((3, nv)),
+            target_data=mujoco.MjData(model),
         )
         self._previous_target = None
         return s
@@ -328,11 +338,12 @@ class ModelBasedController:
             tv[:] = 0.0
         return tv
 
-    def _support_jacobian(self, sim: Simulation, s: _ModelSetup) -> bool:
+    def _support_jacobian(self, sim: Simulation, s: _ModelSetup, target_qpos: np.ndarray) -> bool:
         """Weighted Jacobian of the current supporting contacts into ``s.support_jac`` (3, nv).
 
         Supporting contacts: humanoid-environment contacts whose normal (pointing into the humanoid) has a
-        z component >= ``support_normal_z``. Contact i gets the share w_i of the support, proportional to
+        z component >= ``support_normal_z`` and whose point the target (target_qpos (nq,), one
+        `mj_kinematics`) lifts by at most ``support_lift``. Contact i gets the share w_i of the support, proportional to
         its penetration depth (MuJoCo's soft contacts: the normal force grows with the depth); the result is
         sum_i w_i J_i with J_i the (3, nv) Jacobian of contact point i on its body, root columns zeroed
         (hinge torques -J^T S push the contact points into the ground with S; the ground's reaction then
@@ -357,9 +368,20 @@ class ModelBasedController:
         rows = np.flatnonzero((first_human | second_human) & (normal_z >= self.config.support_normal_z))
         if rows.size == 0:
             return False
-        share = self._support_shares(sim, rows)
         bodies = model.geom_bodyid[np.where(first_human[rows], geom[rows, 0], geom[rows, 1])]
         pos = data.contact.pos[rows]
+        if self.config.support_lift > 0:
+            # a contact point that the target lifts off (its body's target places it higher) does not support
+            td = s.target_data
+            td.qpos[:] = target_qpos
+            mujoco.mj_kinematics(model, td)
+            local = np.einsum("nji,nj->ni", data.xmat[bodies].reshape(-1, 3, 3), pos - data.xpos[bodies])
+            lifted = np.einsum("nj,nj->n", td.xmat[bodies].reshape(-1, 3, 3)[:, 2], local) + td.xpos[bodies, 2]
+            keep = lifted - pos[:, 2] <= self.config.support_lift
+            rows, bodies, pos = rows[keep], bodies[keep], pos[keep]
+            if rows.size == 0:
+                return False
+        share = self._support_shares(sim, rows)
         jac = s.jacp
         # a point Jacobian is affine in the point: sum_i w_i J(p_i) on one body = W J(sum_i w_i p_i / W)
         for b in np.unique(bodies):
@@ -410,7 +432,7 @@ class ModelBasedController:
         model, data, idx = sim.model, sim.data, sim.indices
         target_qpos = pose_to_qpos(target, idx)
         tv = self._frame_targets(sim, s, target_qpos)
-        supported = self._support_jacobian(sim, s)
+        supported = self._support_jacobian(sim, s, target_qpos)
 
         d = idx.root_dof
         pelvis_mat = sim.data.xmat[int(idx.body_ids[0])]  # (9,) view, updated by every substep

@@ -119,6 +119,21 @@ def _fixed_exclusions() -> list[tuple[str, str]]:
     return pairs
 
 
+# ------------------------------------------------------------------ limb self-collision
+# The capsules are sized for the body's surface where it meets the world (a thigh 7.9 cm, a shank 5.2 cm
+# in radius for 1.75 m) and are uniform along each segment, so where limbs meet each other they are too
+# fat: posed with the real CMU walks of ../shared/data/mocap/cmu (865 frames), the two shanks overlap in
+# 5 % of the frames by 17 mm on average (up to 44 mm), a shank and the other foot by 14-18 mm (up to
+# 47 mm), a hand and its thigh by 19 mm (up to 63 mm). Colliding, the simulated swing foot catches on
+# the stance shank (~15 % of the frames of an estimated walk, whose legs cross more than the truth's) and
+# lands short; capsules of half the radius, or frictionless ones, catch it as often (bench/RESULTS.md).
+# The limb bodies therefore do not collide with each other: their geoms have contype 2 and conaffinity 1,
+# so they collide with the world and the trunk (contype = conaffinity = 1, as the scene's geoms) but not
+# with another limb geom.
+LIMB_BODIES = tuple(f"{side}_{part}" for side in "LR" for part in ("hip", "knee", "ankle", "foot", "elbow", "wrist",
+                                                                  "hand"))
+
+
 # ------------------------------------------------------------------ builder
 def _fmt(v: np.ndarray | list[float] | tuple[float, ...] | float) -> str:
     return " ".join(f"{float(x):.6g}" for x in np.atleast_1d(np.asarray(v, dtype=float)))
@@ -205,7 +220,8 @@ def build_humanoid_xml(
         inertia = inertias[j]
         full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
         ET.SubElement(el, "inertial", pos=_fmt(coms[j]), mass=_fmt(masses[j]), fullinertia=_fmt(full))
-        ET.SubElement(el, "geom", name=jn, fromto=_fmt(np.concatenate([a[j], b[j]])), size=_fmt(r[j]))
+        limb = {"contype": "2", "conaffinity": "1"} if jn in LIMB_BODIES else {}
+        ET.SubElement(el, "geom", name=jn, fromto=_fmt(np.concatenate([a[j], b[j]])), size=_fmt(r[j]), **limb)
         for c in kids[j]:
             add_body(el, c)
 

@@ -233,3 +233,29 @@ def test_blow_up_raises_simulation_error():
     sim.data.qvel[10] = 1e12
     with pytest.raises(SimulationError):
         ctl.act(sim, rest_pose(), BODY)
+
+
+def test_a_contact_the_target_lifts_does_not_support():
+    """Standing on both feet with a target that lifts the left foot 10 cm: only the right foot's contacts
+    carry the weight (support_lift); with the rule off the left foot is pushed into the floor as well."""
+    from embodied_pose.humanoid.qpos import pose_to_qpos
+
+    pose = rest_pose()
+    lifted = pose.copy()
+    lifted[3 + 3 * 1:6 + 3 * 1] = [0.0, -0.8, 0.0]  # left hip flexed
+    lifted[3 + 3 * 4:6 + 3 * 4] = [0.0, 1.2, 0.0]  # left knee flexed: heel 18 cm, toe tip 10 cm up
+    rise = forward_kinematics(BODY, lifted).joints[[7, 10], 2] - forward_kinematics(BODY, pose).joints[[7, 10], 2]
+    assert rise.min() > 0.1
+    left_leg, right_leg = [], []
+    for lift in (0.04, 0.0):
+        sim = Simulation(BODY, builtin_scene("empty"))
+        sim.reset(pose)
+        assert sim.contacts().floor[[7, 8]].all()
+        ctl = ModelBasedController(ControllerConfig(support_lift=lift))
+        setup = ctl._prepare(sim, BODY)
+        assert ctl._support_jacobian(sim, setup, pose_to_qpos(lifted, sim.indices))
+        jac = setup.support_jac
+        left_leg.append(np.abs(jac[:, sim.indices.hinge_dof[[0, 3, 6, 9]].ravel()]).sum())  # L hip, knee, ankle, foot
+        right_leg.append(np.abs(jac[:, sim.indices.hinge_dof[[1, 4, 7, 10]].ravel()]).sum())
+    assert left_leg[0] == 0.0 and right_leg[0] > 0.1
+    assert left_leg[1] > 0.1 and right_leg[1] > 0.1

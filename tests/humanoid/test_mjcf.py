@@ -13,6 +13,7 @@ from embodied_pose.body.rotations import euler_to_matrix
 from embodied_pose.humanoid import (
     HINGE_ORDER,
     JOINT_RANGES_DEG,
+    LIMB_BODIES,
     TIMESTEP,
     add_floor,
     build_humanoid_xml,
@@ -187,9 +188,54 @@ def test_no_self_contact_at_rest(height, mass):
     excluded = {frozenset((e.get("body1"), e.get("body2"))) for e in ET.fromstring(hum.xml).iter("exclude")}
     for j in range(1, 24):
         assert frozenset((JOINT_NAMES[PARENTS[j]], JOINT_NAMES[j])) in excluded
-    # self-collision stays on where it matters: the two shanks, a hand and a thigh
-    for pair in (("L_knee", "R_knee"), ("L_wrist", "L_hip"), ("L_ankle", "R_ankle")):
+    # limbs meet each other without colliding, but still meet the trunk: no body-level exclusion needed
+    for pair in (("L_knee", "R_knee"), ("L_wrist", "L_hip"), ("L_ankle", "R_ankle"), ("L_wrist", "pelvis")):
         assert frozenset(pair) not in excluded
+
+
+def _posed(m: mujoco.MjModel, hinges: dict[str, float]) -> np.ndarray:
+    q = m.qpos0.copy()
+    for name, deg in hinges.items():
+        q[m.jnt_qposadr[m.joint(name).id]] = np.deg2rad(deg)
+    return q
+
+
+def test_limbs_collide_with_the_trunk_and_the_world_not_with_each_other(hum):
+    """Crossed legs overlap without a contact (the capsules are fatter than the real shanks, see mjcf.py);
+    a hand pressed into the pelvis and a foot in the floor do make contacts."""
+    m = hum.model
+    limb = set(LIMB_BODIES)
+    for g in range(m.ngeom):
+        name = m.geom(g).name
+        assert (m.geom_contype[g], m.geom_conaffinity[g]) == ((2, 1) if name in limb else (1, 1)), name
+    # legs crossed: each hip adducted 12 deg swings the shanks into each other
+    crossed = _posed(m, {"L_hip_x": -12.0, "R_hip_x": 12.0})
+    d = mujoco.MjData(m)
+    d.qpos[:] = crossed
+    mujoco.mj_kinematics(m, d)
+    shank_l, shank_r = (d.xpos[m.body(n).id] for n in ("L_knee", "R_knee"))
+    assert shank_l[1] < shank_r[1]  # the left knee has crossed over to the right of the right one
+    assert _self_contacts(m, crossed) == []
+    # a geom without the limb bits at the same place would collide: the overlap is real
+    full = ET.fromstring(hum.xml)
+    for geom in full.iter("geom"):
+        geom.attrib.pop("contype", None)
+        geom.attrib.pop("conaffinity", None)
+    assert ("L_knee", "R_knee") in {tuple(sorted(c)) for c in _self_contacts(
+        mujoco.MjModel.from_xml_string(ET.tostring(full, encoding="unicode")), crossed)}
+    # the arm down and rotated in, the elbow flexed 130 deg: the hand meets the belly
+    hand_in = _posed(m, {"L_shoulder_x": -80.0, "L_shoulder_y": 60.0, "L_shoulder_z": 45.0, "L_elbow_z": -130.0})
+    contacts = {frozenset(c) for c in _self_contacts(m, hand_in)}
+    assert any(pair & {"L_wrist", "L_hand", "L_elbow"} and pair & {"pelvis", "spine1", "spine2"} for pair in contacts)
+    # a foot below the floor: the limb geoms collide with the world
+    floor = mujoco.MjModel.from_xml_string(add_floor(hum.xml))
+    d = mujoco.MjData(floor)
+    d.qpos[:] = floor.qpos0
+    d.qpos[2] -= 0.01
+    mujoco.mj_forward(floor, d)
+    names = [(floor.geom(c.geom1).name, floor.geom(c.geom2).name) for c in d.contact[: d.ncon]]
+    touching = {b if a == "floor" else a for a, b in names}
+    assert {"L_ankle", "R_ankle", "L_foot", "R_foot"} <= touching
 
 
 def test_rest_pose_stands_on_the_floor():
