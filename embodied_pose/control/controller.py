@@ -343,11 +343,12 @@ class ModelBasedController:
 
         Supporting contacts: humanoid-environment contacts whose normal (pointing into the humanoid) has a
         z component >= ``support_normal_z`` and whose point the target (target_qpos (nq,), one
-        `mj_kinematics`) lifts by at most ``support_lift``. Contact i gets the share w_i of the support, proportional to
-        its penetration depth (MuJoCo's soft contacts: the normal force grows with the depth); the result is
-        sum_i w_i J_i with J_i the (3, nv) Jacobian of contact point i on its body, root columns zeroed
-        (hinge torques -J^T S push the contact points into the ground with S; the ground's reaction then
-        pushes the body with S). A contact on the pelvis itself contributes no torque (no hinge moves it).
+        `mj_kinematics`) lifts by at most ``support_lift``. Contact i gets the share w_i of the support,
+        proportional to its penetration depth (MuJoCo's soft contacts: the normal force grows with the
+        depth); the result is sum_i w_i J_i with J_i the (3, nv) Jacobian of contact point i on its body,
+        root columns zeroed (hinge torques -J^T S push the contact points into the ground with S; the
+        ground's reaction then pushes the body with S). A contact on the pelvis itself contributes no
+        torque (no hinge moves it).
         -> True if there is a supporting contact.
         """
         jbar = s.support_jac

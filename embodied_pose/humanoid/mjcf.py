@@ -100,9 +100,10 @@ def joint_ranges_deg(joint: str) -> tuple[tuple[float, float], tuple[float, floa
 
 # ------------------------------------------------------------------ collision exclusions
 # Pairs (besides parent-child) whose capsules touch or overlap in ordinary poses: the trunk capsules
-# model one continuous torso; the thighs touch at rest; the wide chest/pelvis capsules overlap the upper
-# arms and forearms when the arms hang at the sides. Pairs found touching in the canonical poses of a
-# particular body (T-pose, arms down) are excluded on top of these (see `build_humanoid_xml`).
+# model one continuous torso; the wide chest/pelvis capsules overlap the upper arms and forearms when the
+# arms hang at the sides. Two limb bodies (the thighs at rest, a foot and its shank) never collide anyway
+# (`LIMB_BODIES`). Pairs found touching in the canonical poses of a particular body (T-pose, arms down)
+# are excluded on top of these (see `build_humanoid_xml`).
 _TRUNK = ("pelvis", "spine1", "spine2", "spine3")
 _GIRDLE = ("spine2", "spine3", "neck", "L_collar", "R_collar")
 
@@ -111,11 +112,10 @@ def _fixed_exclusions() -> list[tuple[str, str]]:
     pairs: list[tuple[str, str]] = []
     for group in (_TRUNK, _GIRDLE):
         pairs += [(a, b) for i, a in enumerate(group) for b in group[i + 1:]]
-    pairs += [("L_hip", "R_hip"), ("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
+    pairs += [("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
     for side in "LR":
         pairs += [(f"{side}_shoulder", t) for t in _TRUNK + ("neck",)]
         pairs += [(f"{side}_elbow", t) for t in _TRUNK]
-        pairs += [(f"{side}_ankle", f"{side}_knee"), (f"{side}_foot", f"{side}_knee")]
     return pairs
 
 

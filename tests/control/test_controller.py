@@ -18,6 +18,7 @@ from embodied_pose.control import (
     SimulationError,
 )
 from embodied_pose.demo import demo_clip_path
+from embodied_pose.humanoid.qpos import pose_to_qpos
 from embodied_pose.motion.retarget import retarget_file
 from embodied_pose.scene import Box, Scene, builtin_scene, scene_sdf_without_floor
 
@@ -238,8 +239,6 @@ def test_blow_up_raises_simulation_error():
 def test_a_contact_the_target_lifts_does_not_support():
     """Standing on both feet with a target that lifts the left foot 10 cm: only the right foot's contacts
     carry the weight (support_lift); with the rule off the left foot is pushed into the floor as well."""
-    from embodied_pose.humanoid.qpos import pose_to_qpos
-
     pose = rest_pose()
     lifted = pose.copy()
     lifted[3 + 3 * 1:6 + 3 * 1] = [0.0, -0.8, 0.0]  # left hip flexed
