@@ -125,10 +125,13 @@ class ControllerConfig:
     do not slip; support_max_force: cap of the delivered vertical force (in m g); support_cop_tolerance:
     metres of centre-of-pressure error worth a unit change of a contact's share (see `_support_shares`);
     support_lift (m, 0: off): a contact point that the target places more than this above where it is (the
-    target lifts that foot off) does not support. Without it the toe of a push-off that the target lifts
-    keeps carrying the body (its share pushes it into the floor) and sticks: tracking the shipped CMU walk,
-    the left toe stayed down for 20 frames (mean joint error 0.3 m). 4 cm: the MPG's stance ankles stand up
-    to 5 cm high (`FootLockConfig.still_height`); 2 cm withdrew their support and lost balance (SR 0.89 on
+    target lifts that foot off), measured from the least lifted contact, does not support. Without it the
+    toe of a push-off that the target lifts keeps carrying the body (its share pushes it into the floor) and
+    sticks: tracking the shipped CMU walk, the left toe stayed down for 20 frames (mean joint error 0.3 m).
+    From the least lifted contact: a target floating as a whole (a real video's depth error) keeps its
+    support; on the Sports2D video the target floated 15-20 cm, every contact lost its support and balance
+    was lost in 4 frames (1 now; the accuracy bench's SR 0.963 -> 0.98). 4 cm: the MPG's stance ankles stand
+    up to 5 cm high (`FootLockConfig.still_height`); 2 cm withdrew their support and lost balance (SR 0.89 on
     the accuracy bench's seeds 3-5, bench/RESULTS.md), 6 cm let the toe stick again.
 
     Residual bounds: max_force as a fraction of the body weight m g, max_torque as a fraction of m g h
@@ -343,12 +346,12 @@ class ModelBasedController:
 
         Supporting contacts: humanoid-environment contacts whose normal (pointing into the humanoid) has a
         z component >= ``support_normal_z`` and whose point the target (target_qpos (nq,), one
-        `mj_kinematics`) lifts by at most ``support_lift``. Contact i gets the share w_i of the support,
-        proportional to its penetration depth (MuJoCo's soft contacts: the normal force grows with the
-        depth); the result is sum_i w_i J_i with J_i the (3, nv) Jacobian of contact point i on its body,
-        root columns zeroed (hinge torques -J^T S push the contact points into the ground with S; the
-        ground's reaction then pushes the body with S). A contact on the pelvis itself contributes no
-        torque (no hinge moves it).
+        `mj_kinematics`) lifts by at most ``support_lift`` more than the least lifted one. Contact i gets the
+        share w_i of the support, proportional to its penetration depth (MuJoCo's soft contacts: the normal
+        force grows with the depth); the result is sum_i w_i J_i with J_i the (3, nv) Jacobian of contact
+        point i on its body, root columns zeroed (hinge torques -J^T S push the contact points into the
+        ground with S; the ground's reaction then pushes the body with S). A contact on the pelvis itself
+        contributes no torque (no hinge moves it).
         -> True if there is a supporting contact.
         """
         jbar = s.support_jac
@@ -378,10 +381,11 @@ class ModelBasedController:
             mujoco.mj_kinematics(model, td)
             local = np.einsum("nji,nj->ni", data.xmat[bodies].reshape(-1, 3, 3), pos - data.xpos[bodies])
             lifted = np.einsum("nj,nj->n", td.xmat[bodies].reshape(-1, 3, 3)[:, 2], local) + td.xpos[bodies, 2]
-            keep = lifted - pos[:, 2] <= self.config.support_lift
-            rows, bodies, pos = rows[keep], bodies[keep], pos[keep]
-            if rows.size == 0:
-                return False
+            # relative to the least lifted contact: a target that floats as a whole (a real video's depth
+            # error) lifts every contact alike and keeps its support
+            lift = lifted - pos[:, 2]
+            keep = lift - lift.min() <= self.config.support_lift
+            rows, bodies, pos = rows[keep], bodies[keep], pos[keep]  # the least lifted one always stays
         share = self._support_shares(sim, rows)
         jac = s.jacp
         # a point Jacobian is affine in the point: sum_i w_i J(p_i) on one body = W J(sum_i w_i p_i / W)

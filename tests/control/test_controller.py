@@ -258,3 +258,26 @@ def test_a_contact_the_target_lifts_does_not_support():
         right_leg.append(np.abs(jac[:, sim.indices.hinge_dof[[1, 4, 7, 10]].ravel()]).sum())
     assert left_leg[0] == 0.0 and right_leg[0] > 0.1
     assert left_leg[1] > 0.1 and right_leg[1] > 0.1
+
+
+def test_a_target_floating_as_a_whole_keeps_both_feet_supporting():
+    """A target 15 cm above the floor (a real video's depth error) lifts every contact alike: the lift is
+    measured from the least lifted contact, so both feet keep carrying the weight; lifting the left foot
+    10-18 cm more still takes it out of the support."""
+    pose = rest_pose()
+    floating = pose.copy()
+    floating[2] += 0.15
+    lifted = floating.copy()
+    lifted[3 + 3 * 1:6 + 3 * 1] = [0.0, -0.8, 0.0]  # left hip flexed
+    lifted[3 + 3 * 4:6 + 3 * 4] = [0.0, 1.2, 0.0]  # left knee flexed
+    sim = Simulation(BODY, builtin_scene("empty"))
+    sim.reset(pose)
+    ctl = ModelBasedController(ControllerConfig(support_lift=0.04))
+    setup = ctl._prepare(sim, BODY)
+    legs = []
+    for target in (floating, lifted):
+        assert ctl._support_jacobian(sim, setup, pose_to_qpos(target, sim.indices))
+        jac = setup.support_jac
+        legs.append([np.abs(jac[:, sim.indices.hinge_dof[idx].ravel()]).sum() for idx in ([0, 3, 6, 9], [1, 4, 7, 10])])
+    assert min(legs[0]) > 0.1
+    assert legs[1][0] == 0.0 and legs[1][1] > 0.1
