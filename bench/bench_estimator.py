@@ -59,7 +59,8 @@ from train_pose_prior import WALKS, fit_prior_to, subject  # noqa: E402
 # CMU subject 03 walks on uneven terrain: its feet stand at several heights (its scenes get boxes under them)
 UNEVEN_TERRAIN = ("03_01", "03_02")
 COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "ground_pen_freq",
-           "ground_pen_mm", "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
+           "ground_pen_mm", "scene_pen_freq", "scene_pen_mm", "limb_overlap_freq", "limb_overlap_mm", "foot_skate_mm",
+           "residual_force", "FPS")
 
 
 def thirty_second_walk() -> Motion:

@@ -21,7 +21,8 @@ from embodied_pose.json_output import write_json
 DEMO_CLIP = "cmu_02_01_walk.bvh"
 #: metrics shown by the demo (metrics.json holds all of them)
 DEMO_COLUMNS = ("SR", "SR_frames", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "ground_pen_freq", "ground_pen_mm",
-                "scene_pen_freq", "scene_pen_mm", "foot_skate_mm", "residual_force", "FPS")
+                "scene_pen_freq", "scene_pen_mm", "limb_overlap_freq", "limb_overlap_mm", "foot_skate_mm",
+                "residual_force", "FPS")
 
 
 def demo_clip_path() -> Path:

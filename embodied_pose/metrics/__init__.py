@@ -2,8 +2,9 @@
 
 Modules, one concept each: `joints` (MPJPE, PA-MPJPE, A-MPJPE), `smoothness` (acceleration,
 acceleration error, foot skating), `distance` (exact capsule distances, one-way chamfer/ACD),
-`penetration` (floor and scene penetration), `physics` (lost balance, success rate, residual
-forces), `evaluate` (one flat dict per sequence, units, text table).
+`penetration` (floor and scene penetration), `self_penetration` (a left and a right limb capsule
+overlapping), `physics` (lost balance, success rate, residual forces), `evaluate` (one flat dict per
+sequence, units, text table).
 """
 
 from embodied_pose.metrics.common import MM_PER_M, PerFrame
@@ -22,6 +23,13 @@ from embodied_pose.metrics.physics import (
     residual_force_stats,
     success_rate,
 )
+from embodied_pose.metrics.self_penetration import (
+    LIMB_OVERLAP_TOLERANCE,
+    limb_overlap,
+    limb_pair_overlap,
+    segment_distance,
+    self_penetration,
+)
 from embodied_pose.metrics.smoothness import (
     CONTACT_MARGIN,
     FOOT_JOINTS,
@@ -34,10 +42,11 @@ from embodied_pose.metrics.smoothness import (
 )
 
 __all__ = [
-    "CONTACT_MARGIN", "FOOT_JOINTS", "LOST_BALANCE_DISTANCE", "METRIC_DESCRIPTIONS", "METRIC_UNITS", "MM_PER_M",
-    "PENETRATION_THRESHOLD", "ROOT_JOINT", "ROOT_KEYPOINT", "FootSkate", "PerFrame", "a_mpjpe", "acceleration",
-    "acceleration_error", "capsule_distance", "chamfer_one_way", "contact_heights", "evaluate", "floor_distance",
-    "foot_skating", "format_table", "lost_balance", "mpjpe", "pa_mpjpe", "penetration", "penetration_depth",
-    "point_segment_distance", "procrustes_align", "residual_force_stats", "second_difference", "success_rate",
+    "CONTACT_MARGIN", "FOOT_JOINTS", "LIMB_OVERLAP_TOLERANCE", "LOST_BALANCE_DISTANCE", "METRIC_DESCRIPTIONS",
+    "METRIC_UNITS", "MM_PER_M", "PENETRATION_THRESHOLD", "ROOT_JOINT", "ROOT_KEYPOINT", "FootSkate", "PerFrame",
+    "a_mpjpe", "acceleration", "acceleration_error", "capsule_distance", "chamfer_one_way", "contact_heights",
+    "evaluate", "floor_distance", "foot_skating", "format_table", "limb_overlap", "limb_pair_overlap", "lost_balance",
+    "mpjpe", "pa_mpjpe", "penetration", "penetration_depth", "point_segment_distance", "procrustes_align",
+    "residual_force_stats", "second_difference", "segment_distance", "self_penetration", "success_rate",
     "surface_distance",
 ]

@@ -26,6 +26,7 @@ from embodied_pose.metrics.distance import chamfer_one_way
 from embodied_pose.metrics.joints import ROOT_JOINT, ROOT_KEYPOINT, a_mpjpe, mpjpe, pa_mpjpe
 from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, floor_distance, penetration
 from embodied_pose.metrics.physics import residual_force_stats, success_rate
+from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE, self_penetration
 from embodied_pose.metrics.smoothness import acceleration, acceleration_error, contact_heights, foot_skating
 
 #: metric name -> unit, in table order
@@ -46,6 +47,8 @@ METRIC_UNITS: dict[str, str] = {
     "scene_pen_freq": "fraction",
     "scene_pen_mm": "mm",
     "scene_pen_mm_penetrating": "mm",
+    "limb_overlap_freq": "fraction",
+    "limb_overlap_mm": "mm",
     "ACD": "mm",
     "foot_skate_mm": "mm/frame",
     "residual_force": "body weight",
@@ -72,6 +75,9 @@ METRIC_DESCRIPTIONS: dict[str, str] = {
     "scene_pen_freq": "fraction of frames whose deepest scene penetration (floor excluded) exceeds the threshold",
     "scene_pen_mm": "mean over frames of the deepest scene penetration (0 without)",
     "scene_pen_mm_penetrating": "mean deepest scene penetration over the frames counted in scene_pen_freq",
+    "limb_overlap_freq": "fraction of frames whose deepest overlap of a left and a right limb capsule exceeds the "
+                         "tolerance (50 mm, the truth's own reaches 47 mm)",
+    "limb_overlap_mm": "mean over frames of the deepest overlap of a left and a right limb capsule (0 without)",
     "ACD": "one-way average distance from the scene point cloud to the predicted body surface",
     "foot_skate_mm": "mean horizontal motion of ankle/foot joints in contact at t and t+1",
     "residual_force": "mean residual root force, fraction of body weight",
@@ -106,6 +112,7 @@ def evaluate(
     penetration_threshold: float = PENETRATION_THRESHOLD,
     contact_height: float | np.ndarray | None = None,
     n_surface_per_capsule: int = 64,
+    limb_overlap_tolerance: float = LIMB_OVERLAP_TOLERANCE,
 ) -> dict[str, float]:
     """All metrics of one sequence as one flat dict (names and units in METRIC_UNITS).
 
@@ -113,12 +120,13 @@ def evaluate(
     metrics that need no ground truth, the others NaN); fps: frames per
     second (kept for per-second variants; the reported units are per frame); body: the predicted
     body (surface capsules, contact heights); pred_pose: (T, 75) the predicted poses, needed for the
-    surface metrics (penetration, ACD); scene_sdf: the scene's SDF *without* the floor, a callable
+    surface metrics (penetration, limb overlap, ACD); scene_sdf: the scene's SDF *without* the floor, a callable
     points (..., 3) -> (...) metres, or a `Scene` (evaluated with `scene_sdf_without_floor`);
     failed: (T,) bool lost-balance flags; residual_force: (T,) (or (T, 3)) residual root force as a
     fraction of body weight; scene_points: (P, 3) or (T, P, 3) scene point cloud for ACD;
     penetration_threshold: metres; contact_height: foot contact heights (default: the body's rest
-    foot heights + 3 cm); n_surface_per_capsule: surface sampling density.
+    foot heights + 3 cm); n_surface_per_capsule: surface sampling density; limb_overlap_tolerance:
+    metres, deeper left-right limb capsule overlaps count in limb_overlap_freq (`self_penetration`).
     -> dict[str, float]
     """
     pred = np.asarray(pred_joints, dtype=float)
@@ -176,6 +184,9 @@ def evaluate(
         out["ground_pen_freq"] = ground["frequency"]
         out["ground_pen_mm"] = ground["mean_depth_mm"]
         out["ground_pen_mm_penetrating"] = ground["mean_depth_penetrating_mm"]
+        limbs = self_penetration(kin, body, limb_overlap_tolerance)
+        out["limb_overlap_freq"] = limbs["frequency"]
+        out["limb_overlap_mm"] = limbs["mean_depth_mm"]
         sdf = _resolve_scene_sdf(scene_sdf)
         if sdf is not None:
             scene = penetration(surface, sdf, penetration_threshold)

@@ -1,16 +1,18 @@
 """Physical plausibility of an estimate without ground truth: per-frame series and their sequence metrics.
 
 What a video run can measure about its own estimate (no motion capture to compare with): floor and
-scene penetration, joint acceleration, foot contact and foot skating, the residual root force and the
-lost-balance flags (SR). Every quantity is the one `evaluate` computes, with the same definitions, the
-same names (`METRIC_UNITS`) and the same surface sampling, so a run's ``metrics.json`` and an
-evaluation against ground truth agree on them.
+scene penetration, limbs passing through each other, joint acceleration, foot contact and foot skating,
+the residual root force and the lost-balance flags (SR). Every quantity is the one `evaluate` computes,
+with the same definitions, the same names (`METRIC_UNITS`) and the same surface sampling, so a run's
+``metrics.json`` and an evaluation against ground truth agree on them.
 
 `plausibility_series` gives one (T,) array per quantity (names and units in `SERIES_UNITS`):
 
 - ``time_s``: frame time, t / fps_input;
 - ``ground_pen_mm``, ``scene_pen_mm``: the deepest penetration of any body surface point into the floor
   (z < 0) or into the scene's primitives (floor excluded) at that frame, 0 without penetration;
+- ``limb_overlap_mm``: the deepest overlap of a left and a right limb capsule at that frame
+  (`embodied_pose.metrics.self_penetration.limb_overlap`), 0 where no pair overlaps;
 - ``left_foot_contact``, ``right_foot_contact``: the foot touches the floor, i.e. its ankle or foot joint
   is below that joint's contact height (the rest height + 3 cm, `contact_heights`), the test
   `foot_skating` uses; a foot on top of furniture does not count;
@@ -42,6 +44,7 @@ from embodied_pose.metrics.common import MM_PER_M, finite_mean
 from embodied_pose.metrics.evaluate import METRIC_DESCRIPTIONS, METRIC_UNITS, evaluate
 from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, floor_distance, penetration_depth
 from embodied_pose.metrics.physics import success_rate
+from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE, limb_overlap
 from embodied_pose.metrics.smoothness import FOOT_JOINTS, acceleration, contact_heights, foot_skating
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.primitives import Scene
@@ -55,8 +58,8 @@ __all__ = [
 #: the metrics of `evaluate` that need no ground truth, in table order
 GROUND_TRUTH_FREE: tuple[str, ...] = (
     "SR", "SR_frames", "accel", "ground_pen_freq", "ground_pen_mm", "ground_pen_mm_penetrating", "scene_pen_freq",
-    "scene_pen_mm", "scene_pen_mm_penetrating", "foot_skate_mm", "residual_force", "residual_force_max", "frames",
-    "frames_skipped",
+    "scene_pen_mm", "scene_pen_mm_penetrating", "limb_overlap_freq", "limb_overlap_mm", "foot_skate_mm",
+    "residual_force", "residual_force_max", "frames", "frames_skipped",
 )
 
 #: metrics only a run reports (not in METRIC_UNITS) -> unit
@@ -64,6 +67,7 @@ _EXTRA_UNITS: dict[str, str] = {
     "failures": "count",
     "ground_pen_max_mm": "mm",
     "scene_pen_max_mm": "mm",
+    "limb_overlap_max_mm": "mm",
     "foot_contact_frac": "fraction",
     "coasted_frames": "count",
 }
@@ -71,8 +75,8 @@ _EXTRA_UNITS: dict[str, str] = {
 _ORDER: tuple[str, ...] = (
     "SR", "SR_frames", "failures", "accel", "ground_pen_freq", "ground_pen_mm", "ground_pen_mm_penetrating",
     "ground_pen_max_mm", "scene_pen_freq", "scene_pen_mm", "scene_pen_mm_penetrating", "scene_pen_max_mm",
-    "foot_contact_frac", "foot_skate_mm", "residual_force", "residual_force_max", "frames", "frames_skipped",
-    "coasted_frames",
+    "limb_overlap_freq", "limb_overlap_mm", "limb_overlap_max_mm", "foot_contact_frac", "foot_skate_mm",
+    "residual_force", "residual_force_max", "frames", "frames_skipped", "coasted_frames",
 )
 
 #: every name `plausibility_metrics` returns -> unit, in table order
@@ -84,6 +88,7 @@ PLAUSIBILITY_DESCRIPTIONS: dict[str, str] = {
     "failures": "separate lost-balance episodes (runs of failed frames)",
     "ground_pen_max_mm": "deepest floor penetration of any frame",
     "scene_pen_max_mm": "deepest scene penetration (floor excluded) of any frame",
+    "limb_overlap_max_mm": "deepest overlap of a left and a right limb capsule of any frame",
     "foot_contact_frac": "fraction of evaluated frames with at least one foot on the floor",
     "coasted_frames": "frames with too few keypoints (the body coasted), initialisation frames included",
 }
@@ -93,6 +98,7 @@ SERIES_UNITS: dict[str, str] = {
     "time_s": "s",
     "ground_pen_mm": "mm",
     "scene_pen_mm": "mm",
+    "limb_overlap_mm": "mm",
     "left_foot_contact": "bool",
     "right_foot_contact": "bool",
     "foot_skate_mm": "mm/frame",
@@ -165,12 +171,15 @@ def plausibility_series(
 
     ground = np.full(T, np.nan)
     scene_depth = np.full(T, np.nan)
+    limbs = np.full(T, np.nan)
     if valid.any():
         body = result.body
+        kin = forward_kinematics(body, pose[valid])
         local, index = surface_points_local(body, n_surface_per_capsule)
-        surface = surface_points_world(body, forward_kinematics(body, pose[valid]), local, index)
+        surface = surface_points_world(body, kin, local, index)
         ground[valid] = penetration_depth(surface, floor_distance) * MM_PER_M
         scene_depth[valid] = penetration_depth(surface, lambda p: scene_sdf_without_floor(scene, p)) * MM_PER_M
+        limbs[valid] = limb_overlap(kin, body) * MM_PER_M
 
     heights = contact_heights(result.body)
     with np.errstate(invalid="ignore"):
@@ -186,6 +195,7 @@ def plausibility_series(
         "time_s": np.arange(T) / float(result.fps_input),
         "ground_pen_mm": ground,
         "scene_pen_mm": scene_depth,
+        "limb_overlap_mm": limbs,
         "left_foot_contact": down[:, list(_LEFT_COLUMNS)].any(axis=1),
         "right_foot_contact": down[:, list(_RIGHT_COLUMNS)].any(axis=1),
         "foot_skate_mm": skate,
@@ -203,12 +213,14 @@ def plausibility_metrics(
     series: dict[str, np.ndarray] | None = None,
     penetration_threshold: float = PENETRATION_THRESHOLD,
     n_surface_per_capsule: int = 64,
+    limb_overlap_tolerance: float = LIMB_OVERLAP_TOLERANCE,
 ) -> dict[str, float]:
     """Sequence metrics that need no ground truth (names and units in PLAUSIBILITY_UNITS).
 
     result: the estimate; scene: its room; series: `plausibility_series(result, scene)` when already
     computed (the max depths and contact fraction come from it); penetration_threshold: metres, for the
-    penetration frequencies; n_surface_per_capsule: surface sampling density.
+    penetration frequencies; n_surface_per_capsule: surface sampling density; limb_overlap_tolerance:
+    metres, for limb_overlap_freq.
     The GROUND_TRUTH_FREE entries are `evaluate`'s own values; residual forces are NaN without physics.
     -> dict[str, float] in PLAUSIBILITY_UNITS order
     Raises PlausibilityError when the result's arrays do not fit together.
@@ -218,12 +230,14 @@ def plausibility_metrics(
         series = plausibility_series(result, scene, n_surface_per_capsule=n_surface_per_capsule)
     full = evaluate(joints, None, fps=float(result.fps_input), body=result.body, pred_pose=pose, scene_sdf=scene,
                     failed=np.asarray(result.failed, dtype=bool), residual_force=_residual_force(result),
-                    penetration_threshold=penetration_threshold, n_surface_per_capsule=n_surface_per_capsule)
+                    penetration_threshold=penetration_threshold, n_surface_per_capsule=n_surface_per_capsule,
+                    limb_overlap_tolerance=limb_overlap_tolerance)
     contact = (series["left_foot_contact"] | series["right_foot_contact"])[valid]
     extra: dict[str, Any] = {
         "failures": success_rate(result.failed)["failures"],
         "ground_pen_max_mm": _finite_max(series["ground_pen_mm"]),
         "scene_pen_max_mm": _finite_max(series["scene_pen_mm"]),
+        "limb_overlap_max_mm": _finite_max(series["limb_overlap_mm"]),
         "foot_contact_frac": finite_mean(contact) if contact.size else float("nan"),
         "coasted_frames": float(np.count_nonzero(result.coasted)),
     }
