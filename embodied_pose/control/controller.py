@@ -106,8 +106,14 @@ class Controller(Protocol):
 class ControllerConfig:
     """Every hyper-parameter of `ModelBasedController` (see its module docstring for the terms).
 
-    Joints (`humanoid.default_gains`): joint_omega (rad/s), joint_zeta, joint_max_sag (rad), stance_gains;
-    joint_gain_scale multiplies the resulting kp and kd. implicit_spring: `stable_pd_torques`' variant
+    Joints (`humanoid.default_gains`): joint_omega (rad/s), knee_omega (rad/s, the knees' bandwidth), joint_zeta,
+    joint_max_sag (rad), stance_gains; joint_gain_scale multiplies the resulting kp and kd. knee_omega 55 (40
+    as the other hinges before): with the estimator's targets the simulated knees stood 3-4 deg more flexed
+    than the target's (late swing: the knee extends fast; stance: it sags under the body), and the swing foot
+    landed 6 cm short of the target's (pelvis 5 mm off), so the stance ankle stood 79 mm from the target's.
+    Accuracy bench's seeds 3-5 (bench/RESULTS.md), knee_omega 40 / 55 / 70 / 90: MPJPE 80.6 / 78.9 / 79.1 /
+    79.2 mm, SR 0.98 each; the hips and ankles stiffer as well lost balance more often on subject 03's stones
+    (SR 0.94). implicit_spring: `stable_pd_torques`' variant
     that evaluates the spring where the semi-implicit step lands; unconditionally stable, but it softens
     stiff joints by about 1 / (1 + (omega dt)^2), which for the stance gains (omega dt ~ 2 on the light
     distal dofs) loses the walk: off, Tan et al.'s form is stable with these gains.
@@ -162,6 +168,7 @@ class ControllerConfig:
     """
 
     joint_omega: float = 40.0
+    knee_omega: float = 55.0
     joint_zeta: float = 1.0
     joint_max_sag: float = 0.3
     stance_gains: bool = True
@@ -186,7 +193,7 @@ class ControllerConfig:
     max_torque: float = 0.6
 
     def __post_init__(self) -> None:
-        for name in ("joint_omega", "joint_zeta", "joint_max_sag", "joint_gain_scale"):
+        for name in ("joint_omega", "knee_omega", "joint_zeta", "joint_max_sag", "joint_gain_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"ControllerConfig.{name} must be positive, got {getattr(self, name)}")
         for name in ("root_omega", "root_zeta", "root_rot_omega", "root_rot_zeta", "support_omega", "support_zeta",
@@ -276,7 +283,7 @@ class ModelBasedController:
             return s
         c = self.config
         model, idx = sim.model, sim.indices
-        kp, kd = default_gains(model, idx, body, omega=c.joint_omega, zeta=c.joint_zeta,
+        kp, kd = default_gains(model, idx, body, omega=c.joint_omega, knee_omega=c.knee_omega, zeta=c.joint_zeta,
                                max_sag=c.joint_max_sag, stance=c.stance_gains)
         kp *= c.joint_gain_scale
         kd *= c.joint_gain_scale

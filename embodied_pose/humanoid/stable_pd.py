@@ -230,6 +230,7 @@ def default_gains(
     zeta: float = 1.0,
     max_sag: float = 0.05,
     stance: bool = True,
+    knee_omega: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """PD gains for the 69 hinges; zero on the root and on every other dof of the model.
 
@@ -245,7 +246,8 @@ def default_gains(
     - stance (leg joints, when `stance`): in stance a hip, knee or ankle carries the mass above it,
       (body mass - m_sub), with a lever of up to a foot length (ankle to ball): kp = (M - m_sub) g l / max_sag,
       a quarter of that lever for the toes;
-    and kd = 2 zeta sqrt(kp I) (zeta = 1: critical damping of the single joint).
+    and kd = 2 zeta sqrt(kp I) (zeta = 1: critical damping of the single joint). knee_omega (rad/s, default
+    omega): the bandwidth rule's natural frequency for the two knees.
     For a 1.75 m / 69 kg body: hip and spine flexion ~4-8e3, knees and ankles ~1.5e3, shoulders ~8e2,
     elbows ~1.5e2, hands ~17 N m/rad.
     -> kp (nv,), kd (nv,)
@@ -266,9 +268,10 @@ def default_gains(
         kind = JOINT_NAMES[j].removeprefix("L_").removeprefix("R_")
         lever = _STANCE_LEVER.get(kind, 0.0) * foot_length if stance else 0.0
         load = max(load, (body.mass - m_sub) * g * lever / max_sag)
+        w = knee_omega if knee_omega is not None and kind == "knee" else omega
         for k in range(3):
             dof = indices.hinge_dof[j - 1, k]
-            kp[dof] = max(omega**2 * inertia[dof], load)
+            kp[dof] = max(w**2 * inertia[dof], load)
             kd[dof] = 2.0 * zeta * np.sqrt(kp[dof] * inertia[dof])
     return kp, kd
 

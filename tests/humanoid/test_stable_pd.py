@@ -110,6 +110,21 @@ def test_default_gains(free):
     assert kr[0] == pytest.approx(20.0**2 * free.body.mass, rel=1e-6)
 
 
+def test_knee_omega_stiffens_the_knees_only(free):
+    """knee_omega sets the bandwidth rule's frequency of the two knees (kp = omega^2 I where that rule wins,
+    the knee flexion); every other hinge keeps its gains."""
+    m, idx = free.model, free.indices
+    kp, kd = default_gains(m, idx, free.body, max_sag=0.3)
+    stiff, stiff_d = default_gains(m, idx, free.body, max_sag=0.3, knee_omega=80.0)
+    knees = idx.hinge_dof[[3, 4]].ravel()  # SMPL joints 4, 5 (L_knee, R_knee) are hinge rows 3, 4
+    others = np.setdiff1d(idx.hinge_dofs, knees)
+    np.testing.assert_array_equal(stiff[others], kp[others])
+    np.testing.assert_array_equal(stiff_d[others], kd[others])
+    flexion = idx.hinge_dof[[3, 4], 1]
+    np.testing.assert_allclose(stiff[flexion], 4.0 * kp[flexion], rtol=1e-9)  # (80 / 40)^2, bandwidth-bound
+    assert np.all(stiff[knees] >= kp[knees])
+
+
 def _hold(hum, target, kp, kd, seconds: float, *, stable: bool, **kwargs) -> float:
     """Largest |q - target| over the run (inf once non-finite or beyond 10 rad)."""
     m = hum.model
