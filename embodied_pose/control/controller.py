@@ -106,17 +106,18 @@ class Controller(Protocol):
 class ControllerConfig:
     """Every hyper-parameter of `ModelBasedController` (see its module docstring for the terms).
 
-    Joints (`humanoid.default_gains`): joint_omega (rad/s), knee_omega (rad/s, the knees' bandwidth), joint_zeta,
-    joint_max_sag (rad), stance_gains; joint_gain_scale multiplies the resulting kp and kd. knee_omega 55 (40
-    as the other hinges before): with the estimator's targets the simulated knees stood 3-4 deg more flexed
-    than the target's (late swing: the knee extends fast; stance: it sags under the body), and the swing foot
-    landed 6 cm short of the target's (pelvis 5 mm off), so the stance ankle stood 79 mm from the target's.
-    Accuracy bench's seeds 3-5 (bench/RESULTS.md), knee_omega 40 / 55 / 70 / 90: MPJPE 80.6 / 78.9 / 79.1 /
-    79.2 mm, SR 0.98 each; the hips and ankles stiffer as well lost balance more often on subject 03's stones
-    (SR 0.94). implicit_spring: `stable_pd_torques`' variant
-    that evaluates the spring where the semi-implicit step lands; unconditionally stable, but it softens
-    stiff joints by about 1 / (1 + (omega dt)^2), which for the stance gains (omega dt ~ 2 on the light
-    distal dofs) loses the walk: off, Tan et al.'s form is stable with these gains.
+    Joints (`humanoid.default_gains`): joint_omega (rad/s), knee_omega (rad/s, the knees' bandwidth),
+    joint_zeta, joint_max_sag (rad), stance_gains; joint_gain_scale multiplies the resulting kp and kd.
+    implicit_spring: `stable_pd_torques`' variant that evaluates the spring where the semi-implicit step
+    lands; unconditionally stable, but it softens stiff joints by about 1 / (1 + (omega dt)^2), which for the
+    stance gains (omega dt ~ 2 on the light distal dofs) loses the walk: off, Tan et al.'s form is stable
+    with these gains.
+    knee_omega 55 (40, as the other hinges, before): with the estimator's targets the simulated knees stood
+    3-4 deg more flexed than the target's (late swing: the knee extends fast; stance: it sags under the
+    body), and the swing foot landed 6 cm short of the target's (pelvis 5 mm off), so the stance ankle stood
+    79 mm from the target's. Accuracy bench's seeds 3-5 (bench/RESULTS.md), knee_omega 40 / 55 / 70 / 90:
+    MPJPE 80.6 / 78.9 / 79.1 / 79.2 mm, SR 0.98 each; the hips and ankles stiffer as well lost balance more
+    often on subject 03's stones (SR 0.94).
     target_velocity: track the finite-difference target velocity (False: damp towards zero velocity).
     interpolate_target: move the target along the target velocity within the frame (False: every substep
     aims at the end-of-frame target). gravity_compensation: add ``qfrc_bias`` on the hinges.
@@ -131,14 +132,17 @@ class ControllerConfig:
     do not slip; support_max_force: cap of the delivered vertical force (in m g); support_cop_tolerance:
     metres of centre-of-pressure error worth a unit change of a contact's share (see `_support_shares`);
     support_lift (m, 0: off): a contact point that the target places more than this above where it is (the
-    target lifts that foot off), measured from the least lifted contact, does not support. Without it the
-    toe of a push-off that the target lifts keeps carrying the body (its share pushes it into the floor) and
-    sticks: tracking the shipped CMU walk, the left toe stayed down for 20 frames (mean joint error 0.3 m).
-    From the least lifted contact: a target floating as a whole (a real video's depth error) keeps its
-    support; on the Sports2D video the target floated 15-20 cm, every contact lost its support and balance
-    was lost in 4 frames (1 now; the accuracy bench's SR 0.963 -> 0.98). 4 cm: the MPG's stance ankles stand
-    up to 5 cm high (`FootLockConfig.still_height`); 2 cm withdrew their support and lost balance (SR 0.89 on
-    the accuracy bench's seeds 3-5, bench/RESULTS.md), 6 cm let the toe stick again.
+    target lifts that foot off), measured from the least lifted contact when the target lifts that one too,
+    does not support. Without it the toe of a push-off that the target lifts keeps carrying the body (its
+    share pushes it into the floor) and sticks: tracking the shipped CMU walk, the left toe stayed down for
+    20 frames (mean joint error 0.3 m). From the least lifted contact: a target floating as a whole (a real
+    video's depth error) keeps its support; on the Sports2D video the target floated 15-20 cm, every contact
+    lost its support and balance was lost in 4 frames (1 with the reference alone, 0 with knee_omega 55; the
+    accuracy bench's SR 0.963 -> 0.98). A target that sinks a contact does not move the reference below
+    the contacts (a foot it hardly lifts keeps supporting). The least lifted contact always supports, even
+    alone. 4 cm: the MPG's stance ankles stand up to 5 cm high (`FootLockConfig.still_height`); 2 cm
+    withdrew their support and lost balance (SR 0.89 on the accuracy bench's seeds 3-5, bench/RESULTS.md),
+    6 cm let the toe stick again.
 
     Residual bounds: max_force as a fraction of the body weight m g, max_torque as a fraction of m g h
     (body weight times height; 0.6 m g h is ~700 N m for 1.75 m / 69 kg).
@@ -388,11 +392,14 @@ class ModelBasedController:
             mujoco.mj_kinematics(model, td)
             local = np.einsum("nji,nj->ni", data.xmat[bodies].reshape(-1, 3, 3), pos - data.xpos[bodies])
             lifted = np.einsum("nj,nj->n", td.xmat[bodies].reshape(-1, 3, 3)[:, 2], local) + td.xpos[bodies, 2]
-            # relative to the least lifted contact: a target that floats as a whole (a real video's depth
-            # error) lifts every contact alike and keeps its support
+            # relative to the least lifted contact (when the target lifts it): a target that floats as a
+            # whole (a real video's depth error) lifts every contact alike and keeps its support, a target
+            # that sinks a contact keeps the old reference (the contact where it is)
             lift = lifted - pos[:, 2]
-            keep = lift - lift.min() <= self.config.support_lift
-            rows, bodies, pos = rows[keep], bodies[keep], pos[keep]  # the least lifted one always stays
+            keep = lift - max(float(lift.min()), 0.0) <= self.config.support_lift
+            rows, bodies, pos = rows[keep], bodies[keep], pos[keep]
+            if rows.size == 0:  # only with a non-finite target or state
+                return False
         share = self._support_shares(sim, rows)
         jac = s.jacp
         # a point Jacobian is affine in the point: sum_i w_i J(p_i) on one body = W J(sum_i w_i p_i / W)

@@ -76,8 +76,9 @@ METRIC_DESCRIPTIONS: dict[str, str] = {
     "scene_pen_mm": "mean over frames of the deepest scene penetration (0 without)",
     "scene_pen_mm_penetrating": "mean deepest scene penetration over the frames counted in scene_pen_freq",
     "limb_overlap_freq": "fraction of frames whose deepest overlap of a left and a right limb capsule exceeds the "
-                         "tolerance (50 mm, the truth's own reaches 47 mm)",
-    "limb_overlap_mm": "mean over frames of the deepest overlap of a left and a right limb capsule (0 without)",
+                         "tolerance (LIMB_OVERLAP_TOLERANCE, 50 mm: the truth's own reaches 47 mm)",
+    "limb_overlap_mm": "mean over frames of the deepest overlap of a left and a right limb capsule (0 without; the "
+                       "thighs' capsules touch at rest, so the truth's is a few mm too)",
     "ACD": "one-way average distance from the scene point cloud to the predicted body surface",
     "foot_skate_mm": "mean horizontal motion of ankle/foot joints in contact at t and t+1",
     "residual_force": "mean residual root force, fraction of body weight",

@@ -34,9 +34,9 @@ __all__ = [
 ]
 
 #: metres. The truth's own limbs overlap in these capsules: posed with the real CMU walks of
-#: ../shared/data/mocap/cmu, a left and a right limb capsule overlap by up to 47 mm (a shank and the other
-#: foot; the two shanks by 17 mm on average in 5 % of the frames), so only overlaps beyond 50 mm are the
-#: estimate's and count in ``limb_overlap_freq``.
+#: ../shared/data/mocap/cmu, a left and a right limb capsule overlap by up to 47 mm (a foot against the other
+#: shank; the two shanks overlap in 5 % of the frames, by 17 mm on average where they do), so only overlaps
+#: beyond 50 mm are the estimate's and count in ``limb_overlap_freq``.
 LIMB_OVERLAP_TOLERANCE = 0.05
 
 #: the limb bodies (thigh, shank, ankle/foot, toes, forearm... see `LIMB_BODIES`), one side each, same order
@@ -66,7 +66,7 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
     and it falls inside the square. The answer is the smallest of these 5 candidates. Parallel segments
     (singular equations) and zero-length ones need no special case: their minimum is on an edge, and the
     interior candidate is then left out. Every candidate is the distance of two actual points of the
-    segments, so rounding can only raise it, never below the true minimum. Non-finite input -> NaN.
+    segments, so it is never below the true minimum (up to rounding). Non-finite input -> NaN.
     """
     p0, p1, q0, q1 = (np.asarray(x, dtype=float) for x in (p0, p1, q0, q1))
     shape = np.broadcast_shapes(p0.shape, p1.shape, q0.shape, q1.shape)

@@ -278,6 +278,36 @@ def test_a_target_floating_as_a_whole_keeps_both_feet_supporting():
     for target in (floating, lifted):
         assert ctl._support_jacobian(sim, setup, pose_to_qpos(target, sim.indices))
         jac = setup.support_jac
-        legs.append([np.abs(jac[:, sim.indices.hinge_dof[idx].ravel()]).sum() for idx in ([0, 3, 6, 9], [1, 4, 7, 10])])
+        legs.append([np.abs(jac[:, sim.indices.hinge_dof[leg].ravel()]).sum() for leg in ([0, 3, 6, 9], [1, 4, 7, 10])])
     assert min(legs[0]) > 0.1
     assert legs[1][0] == 0.0 and legs[1][1] > 0.1
+
+
+def test_a_target_sinking_one_foot_keeps_the_other_that_it_hardly_lifts():
+    """The lift is measured from the least lifted contact only when the target lifts that one: a target
+    6 cm into the floor that raises the left foot 8.5 cm off its right foot leaves the left foot 2.5 cm
+    above where it stands (within support_lift), so both feet keep supporting."""
+    pose = rest_pose()
+    standing = forward_kinematics(BODY, pose).joints[[7, 10], 2]
+
+    def bent(angle: float) -> np.ndarray:
+        p = pose.copy()
+        p[2] -= 0.06
+        p[3 + 3 * 1:6 + 3 * 1] = [0.0, -angle, 0.0]  # left hip flexed
+        p[3 + 3 * 4:6 + 3 * 4] = [0.0, 2.0 * angle, 0.0]  # left knee flexed twice as much
+        return p
+
+    lo, hi = 0.0, 1.0
+    for _ in range(40):  # the flexion that raises the left ankle and toe at least 8.5 cm above the sunk root's
+        mid = 0.5 * (lo + hi)
+        rise = (forward_kinematics(BODY, bent(mid)).joints[[7, 10], 2] - standing).min() + 0.06
+        lo, hi = (mid, hi) if rise < 0.085 else (lo, mid)
+    target = bent(hi)
+    sim = Simulation(BODY, builtin_scene("empty"))
+    sim.reset(pose)
+    ctl = ModelBasedController(ControllerConfig(support_lift=0.04))
+    setup = ctl._prepare(sim, BODY)
+    assert ctl._support_jacobian(sim, setup, pose_to_qpos(target, sim.indices))
+    jac = setup.support_jac
+    left, right = (np.abs(jac[:, sim.indices.hinge_dof[leg].ravel()]).sum() for leg in ([0, 3, 6, 9], [1, 4, 7, 10]))
+    assert left > 0.1 and right > 0.1

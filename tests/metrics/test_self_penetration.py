@@ -289,5 +289,5 @@ def test_real_cmu_walks_stay_within_the_tolerance(clip):
     # measured (30 fps, 437 frames in all): no frame beyond 50 mm; the deepest 47.3 mm (07_01, a foot
     # against the other shank), means 2.5-9.7 mm (mostly the thighs touching)
     assert stats["frames"] == len(motion.pose)
-    assert stats["frequency"] < 0.02
-    assert stats["max_depth_mm"] < 60.0 and stats["mean_depth_mm"] < 15.0
+    assert stats["frequency"] == 0.0
+    assert stats["max_depth_mm"] < LIMB_OVERLAP_TOLERANCE * 1000 and stats["mean_depth_mm"] < 15.0
