@@ -4,6 +4,7 @@ from embodied_pose.humanoid.mjcf import (
     GRAVITY,
     HINGE_ORDER,
     JOINT_RANGES_DEG,
+    LEG_CROSSING_BODIES,
     LIMB_BODIES,
     TIMESTEP,
     Humanoid,
@@ -34,7 +35,8 @@ from embodied_pose.humanoid.stable_pd import (
 )
 
 __all__ = [
-    "GRAVITY", "HINGE_ORDER", "JOINT_RANGES_DEG", "LIMB_BODIES", "TIMESTEP", "Humanoid", "HumanoidIndices",
+    "GRAVITY", "HINGE_ORDER", "JOINT_RANGES_DEG", "LEG_CROSSING_BODIES", "LIMB_BODIES", "TIMESTEP", "Humanoid",
+    "HumanoidIndices",
     "StablePDWorkspace", "add_floor", "build_humanoid_xml", "default_gains", "hinges_to_local_rotations",
     "humanoid_indices", "joint_ranges_deg", "local_rotations_to_hinges", "make_humanoid", "make_workspace",
     "matrix_to_euler", "pd_step", "pd_torques", "pose_to_qpos", "poses_to_qvel", "qpos_to_pose",

@@ -132,6 +132,14 @@ def _fixed_exclusions() -> list[tuple[str, str]]:
 # with another limb geom.
 LIMB_BODIES = tuple(f"{side}_{part}" for side in "LR" for part in ("hip", "knee", "ankle", "foot", "elbow", "wrist",
                                                                   "hand"))
+# ... except the thighs and shanks of the two legs (`LEG_CROSSING_BODIES`, contype 6 / conaffinity 5: the
+# limb bits plus bit 4, which only they share): a knee or shank cannot pass through the other leg's thigh or
+# shank. Without it the simulated shanks crossed more often than the targets' (estimated walks: a left and
+# a right limb capsule > 50 mm into each other in 5.3 % of the frames, 2.9 % with it; the Sports2D video
+# 13 % -> 3 %), for 0.2-0.3 mm of MPJPE (bench/RESULTS.md). The two thighs touch at rest and stay excluded
+# (the canonical-pose exclusions of `build_humanoid_xml`); the feet still pass the other shank (colliding,
+# the swing foot caught on it).
+LEG_CROSSING_BODIES = ("L_hip", "L_knee", "R_hip", "R_knee")
 
 
 # ------------------------------------------------------------------ builder
@@ -221,6 +229,8 @@ def build_humanoid_xml(
         full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
         ET.SubElement(el, "inertial", pos=_fmt(coms[j]), mass=_fmt(masses[j]), fullinertia=_fmt(full))
         limb = {"contype": "2", "conaffinity": "1"} if jn in LIMB_BODIES else {}
+        if jn in LEG_CROSSING_BODIES:
+            limb = {"contype": "6", "conaffinity": "5"}
         ET.SubElement(el, "geom", name=jn, fromto=_fmt(np.concatenate([a[j], b[j]])), size=_fmt(r[j]), **limb)
         for c in kids[j]:
             add_body(el, c)

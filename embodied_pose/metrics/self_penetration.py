@@ -1,9 +1,10 @@
 """Self-penetration of the limbs: how deep a left and a right limb capsule overlap.
 
 The simulated humanoid's limb capsules (thighs, shanks, feet, toes, forearms, hands: the bodies of
-`embodied_pose.humanoid.mjcf.LIMB_BODIES`) collide with the world and the trunk but not with each other,
-because the capsules are fatter than real limbs where limbs meet. An estimate can therefore pass one leg
-through the other; this metric shows it.
+`embodied_pose.humanoid.mjcf.LIMB_BODIES`) collide with the world and the trunk but not with each other
+(except the thighs and shanks of the two legs, `LEG_CROSSING_BODIES`), because the capsules are fatter than
+real limbs where limbs meet. An estimate can therefore pass a foot through the other leg, or one arm
+through the other, and a kinematic estimate anything; this metric shows it.
 
 Per frame, the overlap of two capsules (axis segments [a_i, b_i], [a_j, b_j], radii r_i, r_j) is
 ``r_i + r_j - d_ij`` with d_ij the exact closest distance of their axis segments (`segment_distance`).

@@ -13,6 +13,7 @@ from embodied_pose.body.rotations import euler_to_matrix
 from embodied_pose.humanoid import (
     HINGE_ORDER,
     JOINT_RANGES_DEG,
+    LEG_CROSSING_BODIES,
     LIMB_BODIES,
     TIMESTEP,
     add_floor,
@@ -201,13 +202,15 @@ def _posed(m: mujoco.MjModel, hinges: dict[str, float]) -> np.ndarray:
 
 
 def test_limbs_collide_with_the_trunk_and_the_world_not_with_each_other(hum):
-    """Crossed legs overlap without a contact (the capsules are fatter than the real shanks, see mjcf.py);
-    a hand pressed into the pelvis and a foot in the floor do make contacts."""
+    """A foot crossed into the other shank overlaps without a contact (the capsules are fatter than the
+    real legs, see mjcf.py), crossed shanks do collide (LEG_CROSSING_BODIES); a hand pressed into the pelvis
+    and a foot in the floor make contacts."""
     m = hum.model
-    limb = set(LIMB_BODIES)
+    limb, crossing = set(LIMB_BODIES), set(LEG_CROSSING_BODIES)
     for g in range(m.ngeom):
         name = m.geom(g).name
-        assert (m.geom_contype[g], m.geom_conaffinity[g]) == ((2, 1) if name in limb else (1, 1)), name
+        bits = (6, 5) if name in crossing else (2, 1) if name in limb else (1, 1)
+        assert (m.geom_contype[g], m.geom_conaffinity[g]) == bits, name
     # legs crossed: each hip adducted 12 deg swings the shanks into each other
     crossed = _posed(m, {"L_hip_x": -12.0, "R_hip_x": 12.0})
     d = mujoco.MjData(m)
@@ -215,14 +218,19 @@ def test_limbs_collide_with_the_trunk_and_the_world_not_with_each_other(hum):
     mujoco.mj_kinematics(m, d)
     shank_l, shank_r = (d.xpos[m.body(n).id] for n in ("L_knee", "R_knee"))
     assert shank_l[1] < shank_r[1]  # the left knee has crossed over to the right of the right one
-    assert _self_contacts(m, crossed) == []
-    # a geom without the limb bits at the same place would collide: the overlap is real
+    assert ("L_knee", "R_knee") in {tuple(sorted(c)) for c in _self_contacts(m, crossed)}
+    # the left foot swung into the right shank (left hip adducted and flexed, knee bent): no contact, but a
+    # geom without the limb bits at the same place would collide: the overlap is real
+    foot_in = _posed(m, {"L_hip_x": -20.0, "L_hip_y": -30.0, "L_knee_y": 60.0})
+    pairs = {frozenset(c) for c in _self_contacts(m, foot_in)}
+    assert not any(pair & {"L_ankle", "L_foot"} and pair & {"R_hip", "R_knee", "R_ankle"} for pair in pairs)
     full = ET.fromstring(hum.xml)
     for geom in full.iter("geom"):
         geom.attrib.pop("contype", None)
         geom.attrib.pop("conaffinity", None)
-    assert ("L_knee", "R_knee") in {tuple(sorted(c)) for c in _self_contacts(
-        mujoco.MjModel.from_xml_string(ET.tostring(full, encoding="unicode")), crossed)}
+    pairs = {frozenset(c) for c in _self_contacts(mujoco.MjModel.from_xml_string(ET.tostring(full, encoding="unicode")),
+                                                  foot_in)}
+    assert any(pair & {"L_ankle", "L_foot"} and pair & {"R_hip", "R_knee", "R_ankle"} for pair in pairs)
     # the arm down and rotated in, the elbow flexed 130 deg: the hand meets the belly
     hand_in = _posed(m, {"L_shoulder_x": -80.0, "L_shoulder_y": 60.0, "L_shoulder_z": 45.0, "L_elbow_z": -130.0})
     contacts = {frozenset(c) for c in _self_contacts(m, hand_in)}
