@@ -9,7 +9,8 @@ through pyplot, so it keeps no global state and needs no display. The files (`PL
   low to high so a table top covers its legs, shaded by height) and the scene's bounding rectangle;
 - ``joint_heights.png``: height above the floor of the pelvis, head, ankles and wrists;
 - ``contacts.png``: raster of the left/right foot floor contacts, and foot skating below it;
-- ``penetration.png``: deepest floor and scene penetration per frame;
+- ``penetration.png``: deepest floor and scene penetration per frame, and the deepest overlap of a left and a
+  right limb capsule (`metrics.self_penetration`);
 - ``residual_force.png``: residual root force as a fraction of body weight, with the controller's bound;
 - ``acceleration.png``: mean joint acceleration (mm/frame^2, m/s^2 on the right axis).
 
@@ -33,6 +34,7 @@ from scipy.spatial import ConvexHull
 
 from embodied_pose.body.rotations import axis_angle_to_matrix
 from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD
+from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE
 from embodied_pose.metrics.smoothness import contact_heights
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.primitives import Box, Capsule, Cylinder, Primitive, Scene, Sphere
@@ -53,8 +55,8 @@ PLOT_FILES: tuple[str, ...] = (
 #: joints drawn in joint_heights.png: (label, left or single joint, right joint or None, colour)
 _HEIGHT_JOINTS = (("pelvis", 0, None, "C0"), ("head", 15, None, "C1"), ("ankle", 7, 8, "C2"),
                   ("wrist", 20, 21, "C3"))
-_SERIES_KEYS = ("ground_pen_mm", "scene_pen_mm", "left_foot_contact", "right_foot_contact", "foot_skate_mm",
-                "accel", "residual_force", "failed", "coasted")
+_SERIES_KEYS = ("ground_pen_mm", "scene_pen_mm", "limb_overlap_mm", "left_foot_contact", "right_foot_contact",
+                "foot_skate_mm", "accel", "residual_force", "failed", "coasted")
 _CIRCLE = 72  # points per circle of a footprint
 _FAILED_COLOUR = "tab:red"
 _COASTED_COLOUR = "0.55"
@@ -301,17 +303,23 @@ def _plot_contacts(series: dict[str, np.ndarray], t: np.ndarray, fps: float) -> 
 def _plot_penetration(series: dict[str, np.ndarray], t: np.ndarray, fps: float) -> Figure:
     fig, (ax,) = _time_figure()
     _shade_flags(ax, series["failed"], series["coasted"], fps)
-    ground, scene = series["ground_pen_mm"], series["scene_pen_mm"]
+    ground, scene, limbs = series["ground_pen_mm"], series["scene_pen_mm"], series["limb_overlap_mm"]
     ax.plot(t, ground, color="C5", lw=1.5, label="floor")
     ax.plot(t, scene, color="C9", lw=1.5, label="scene (furniture)")
+    ax.plot(t, limbs, color="C6", lw=1.0, alpha=0.8, label="a left into a right limb capsule")
     peak = float(np.nanmax(np.concatenate([ground, scene, [0.0]])))
+    limb_peak = float(np.nanmax(np.r_[limbs, 0.0]))
     threshold_mm = 1000.0 * PENETRATION_THRESHOLD
+    tolerance_mm = 1000.0 * LIMB_OVERLAP_TOLERANCE
     if peak > 0.5 * threshold_mm:
         ax.axhline(threshold_mm, color="k", ls="--", lw=1.0, label=f"frequency threshold ({threshold_mm:.0f} mm)")
-    ax.set_ylim(0.0, max(1.0, 1.1 * peak, 1.1 * threshold_mm if peak > 0.5 * threshold_mm else 0.0))
+    if limb_peak > 0.5 * tolerance_mm:
+        ax.axhline(tolerance_mm, color="C6", ls="--", lw=1.0, label=f"limb overlap tolerance ({tolerance_mm:.0f} mm)")
+    top = max(1.0, 1.1 * peak, 1.1 * limb_peak, 1.1 * threshold_mm if peak > 0.5 * threshold_mm else 0.0)
+    ax.set_ylim(0.0, top)
     ax.set_ylabel("deepest penetration [mm]")
     ax.set_title(f"Penetration of the body surface (max floor {np.nanmax(np.r_[ground, 0.0]):.1f} mm, "
-                 f"max scene {np.nanmax(np.r_[scene, 0.0]):.1f} mm)")
+                 f"max scene {np.nanmax(np.r_[scene, 0.0]):.1f} mm, limbs {limb_peak:.0f} mm)")
     _finish_time_axes([ax], t, fps)
     _legend(ax)
     return fig
