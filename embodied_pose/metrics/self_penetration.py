@@ -97,23 +97,21 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
     return np.broadcast_to(np.where(finite, out, np.nan), shape[:-1]).copy()
 
 
-def _kinematics(pose: Kinematics | np.ndarray, body: Body) -> tuple[Kinematics, np.ndarray]:
-    """Kinematics of every frame (NaN where the pose is not finite) and the finite-frame mask (...,)."""
+def _capsule_axes(pose: Kinematics | np.ndarray, body: Body) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`capsules_world` of every frame, NaN ends where the pose is not finite (only finite frames go
+    through the forward kinematics). -> (from (..., 24, 3), to (..., 24, 3), radius (24,))"""
     if isinstance(pose, Kinematics):
-        ok = np.all(np.isfinite(pose.joints), axis=(-2, -1)) & np.all(np.isfinite(pose.rotations), axis=(-3, -2, -1))
-        return pose, ok
+        return capsules_world(body, pose)  # non-finite joints or rotations give NaN ends
     pose = np.asarray(pose, dtype=float)
     if pose.shape[-1:] != (POSE_DIM,):
         raise ValueError(f"pose must be (..., {POSE_DIM}) or Kinematics, got shape {pose.shape}")
     ok = np.all(np.isfinite(pose), axis=-1)
-    batch = pose.shape[:-1]
-    joints = np.full(batch + (len(JOINT_NAMES), 3), np.nan)
-    rotations = np.full(batch + (len(JOINT_NAMES), 3, 3), np.nan)
-    local = np.full(batch + (len(JOINT_NAMES), 3, 3), np.nan)
+    a = np.full(pose.shape[:-1] + (len(JOINT_NAMES), 3), np.nan)
+    b = a.copy()
+    r = body.capsules[2].copy()
     if ok.any():
-        kin = forward_kinematics(body, pose[ok])
-        joints[ok], rotations[ok], local[ok] = kin.joints, kin.rotations, kin.local
-    return Kinematics(joints=joints, rotations=rotations, local=local), ok
+        a[ok], b[ok], r = capsules_world(body, forward_kinematics(body, pose[ok]))
+    return a, b, r
 
 
 def limb_pair_overlap(pose: Kinematics | np.ndarray, body: Body) -> np.ndarray:
@@ -123,13 +121,12 @@ def limb_pair_overlap(pose: Kinematics | np.ndarray, body: Body) -> np.ndarray:
     `forward_kinematics` (joints (..., 24, 3), rotations (..., 24, 3, 3)); body: the shape whose capsules
     (`Body.capsules`) are posed. -> (..., 7, 7) metres, [..., i, j] for LEFT_LIMBS[i] against
     RIGHT_LIMBS[j]; positive where they overlap, negative the gap; NaN for a non-finite frame
+    (`segment_distance` of NaN ends)
     """
-    kin, ok = _kinematics(pose, body)
-    a, b, r = capsules_world(body, kin)
+    a, b, r = _capsule_axes(pose, body)
     left, right = list(LEFT_LIMBS), list(RIGHT_LIMBS)
     d = segment_distance(a[..., left, None, :], b[..., left, None, :], a[..., None, right, :], b[..., None, right, :])
-    out = r[left][:, None] + r[right][None, :] - d
-    return np.where(ok[..., None, None], out, np.nan)
+    return r[left][:, None] + r[right][None, :] - d
 
 
 def limb_overlap(pose: Kinematics | np.ndarray, body: Body) -> np.ndarray:
