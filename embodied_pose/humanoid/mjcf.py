@@ -100,9 +100,9 @@ def joint_ranges_deg(joint: str) -> tuple[tuple[float, float], tuple[float, floa
 
 # ------------------------------------------------------------------ collision exclusions
 # Pairs (besides parent-child) whose capsules touch or overlap in ordinary poses: the trunk capsules
-# model one continuous torso; the wide chest/pelvis capsules overlap the upper arms and forearms when the
-# arms hang at the sides. Two limb bodies (the thighs at rest, a foot and its shank) never collide anyway
-# (`LIMB_BODIES`). Pairs found touching in the canonical poses of a particular body (T-pose, arms down)
+# model one continuous torso; the thighs touch at rest; the wide chest/pelvis capsules overlap the upper
+# arms and forearms when the arms hang at the sides. A foot and its shank never collide anyway (limb bits,
+# `LIMB_BODIES`). Pairs found touching in the canonical poses of a particular body (T-pose, arms down)
 # are excluded on top of these (see `build_humanoid_xml`).
 _TRUNK = ("pelvis", "spine1", "spine2", "spine3")
 _GIRDLE = ("spine2", "spine3", "neck", "L_collar", "R_collar")
@@ -112,7 +112,7 @@ def _fixed_exclusions() -> list[tuple[str, str]]:
     pairs: list[tuple[str, str]] = []
     for group in (_TRUNK, _GIRDLE):
         pairs += [(a, b) for i, a in enumerate(group) for b in group[i + 1:]]
-    pairs += [("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
+    pairs += [("L_hip", "R_hip"), ("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
     for side in "LR":
         pairs += [(f"{side}_shoulder", t) for t in _TRUNK + ("neck",)]
         pairs += [(f"{side}_elbow", t) for t in _TRUNK]
@@ -137,8 +137,7 @@ LIMB_BODIES = tuple(f"{side}_{part}" for side in "LR" for part in ("hip", "knee"
 # shank. Without it the simulated shanks crossed more often than the targets' (estimated walks: a left and
 # a right limb capsule > 50 mm into each other in 5.3 % of the frames, 2.9 % with it; the Sports2D video
 # 13 % -> 3 %), for 0.2-0.3 mm of MPJPE (bench/RESULTS.md). The two thighs touch at rest and stay excluded
-# (the canonical-pose exclusions of `build_humanoid_xml`); the feet still pass the other shank (colliding,
-# the swing foot caught on it).
+# (`_fixed_exclusions`); the feet still pass the other shank (colliding, the swing foot caught on it).
 LEG_CROSSING_BODIES = ("L_hip", "L_knee", "R_hip", "R_knee")
 
 
@@ -228,10 +227,9 @@ def build_humanoid_xml(
         inertia = inertias[j]
         full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
         ET.SubElement(el, "inertial", pos=_fmt(coms[j]), mass=_fmt(masses[j]), fullinertia=_fmt(full))
-        limb = {"contype": "2", "conaffinity": "1"} if jn in LIMB_BODIES else {}
-        if jn in LEG_CROSSING_BODIES:
-            limb = {"contype": "6", "conaffinity": "5"}
-        ET.SubElement(el, "geom", name=jn, fromto=_fmt(np.concatenate([a[j], b[j]])), size=_fmt(r[j]), **limb)
+        bits = ({"contype": "6", "conaffinity": "5"} if jn in LEG_CROSSING_BODIES
+                else {"contype": "2", "conaffinity": "1"} if jn in LIMB_BODIES else {})
+        ET.SubElement(el, "geom", name=jn, fromto=_fmt(np.concatenate([a[j], b[j]])), size=_fmt(r[j]), **bits)
         for c in kids[j]:
             add_body(el, c)
 
