@@ -100,10 +100,11 @@ def joint_ranges_deg(joint: str) -> tuple[tuple[float, float], tuple[float, floa
 
 # ------------------------------------------------------------------ collision exclusions
 # Pairs (besides parent-child) whose capsules touch or overlap in ordinary poses: the trunk capsules
-# model one continuous torso; the thighs touch at rest; the wide chest/pelvis capsules overlap the upper
-# arms and forearms when the arms hang at the sides. A foot and its shank never collide anyway (limb bits,
-# `LIMB_BODIES`). Pairs found touching in the canonical poses of a particular body (T-pose, arms down)
-# are excluded on top of these (see `build_humanoid_xml`).
+# model one continuous torso; the wide chest/pelvis capsules overlap the upper arms and forearms when the
+# arms hang at the sides. A foot and its shank never collide anyway (limb bits, `LIMB_BODIES`). Pairs found
+# touching in the canonical poses of a particular body (T-pose, arms down) are excluded on top of these
+# (see `build_humanoid_xml`): the thighs where they touch at rest (the default 1.75 m body, the shipped
+# 02_01 walk), not where they stand apart (17 of the 18 fitted CMU bodies of the accuracy bench).
 _TRUNK = ("pelvis", "spine1", "spine2", "spine3")
 _GIRDLE = ("spine2", "spine3", "neck", "L_collar", "R_collar")
 
@@ -112,7 +113,7 @@ def _fixed_exclusions() -> list[tuple[str, str]]:
     pairs: list[tuple[str, str]] = []
     for group in (_TRUNK, _GIRDLE):
         pairs += [(a, b) for i, a in enumerate(group) for b in group[i + 1:]]
-    pairs += [("L_hip", "R_hip"), ("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
+    pairs += [("L_hip", "spine1"), ("R_hip", "spine1"), ("head", "spine3")]
     for side in "LR":
         pairs += [(f"{side}_shoulder", t) for t in _TRUNK + ("neck",)]
         pairs += [(f"{side}_elbow", t) for t in _TRUNK]
@@ -136,8 +137,9 @@ LIMB_BODIES = tuple(f"{side}_{part}" for side in "LR" for part in ("hip", "knee"
 # limb bits plus bit 4, which only they share): a knee or shank cannot pass through the other leg's thigh or
 # shank. Without it the simulated shanks crossed more often than the targets' (estimated walks: a left and
 # a right limb capsule > 50 mm into each other in 5.3 % of the frames, 2.9 % with it; the Sports2D video
-# 13 % -> 3 %), for 0.2-0.3 mm of MPJPE (bench/RESULTS.md). The two thighs touch at rest and stay excluded
-# (`_fixed_exclusions`); the feet still pass the other shank (colliding, the swing foot caught on it).
+# 13 % -> 3 %), for 0.2-0.3 mm of MPJPE (bench/RESULTS.md). The two thighs collide as well unless they
+# touch at rest (then the canonical-pose exclusions leave them out, see above); the feet still pass the
+# other shank (colliding, the swing foot caught on it).
 LEG_CROSSING_BODIES = ("L_hip", "L_knee", "R_hip", "R_knee")
 
 

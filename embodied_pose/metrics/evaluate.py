@@ -78,7 +78,7 @@ METRIC_DESCRIPTIONS: dict[str, str] = {
     "limb_overlap_freq": "fraction of frames whose deepest overlap of a left and a right limb capsule exceeds the "
                          "tolerance (LIMB_OVERLAP_TOLERANCE, 50 mm: the truth's own reaches 47 mm)",
     "limb_overlap_mm": "mean over frames of the deepest overlap of a left and a right limb capsule (0 without; the "
-                       "thighs' capsules touch at rest, so the truth's is a few mm too)",
+                       "thighs' capsules (nearly) touch at rest, so the truth's is a few mm too)",
     "ACD": "one-way average distance from the scene point cloud to the predicted body surface",
     "foot_skate_mm": "mean horizontal motion of ankle/foot joints in contact at t and t+1",
     "residual_force": "mean residual root force, fraction of body weight",
