@@ -1,4 +1,4 @@
-"""The `embodied-pose` command line: retarget, synth, estimate, eval, demo, info."""
+"""The `embodied-pose` command line: retarget, synth, estimate, eval, run, demo, dataset, info."""
 
 from __future__ import annotations
 
@@ -309,6 +309,114 @@ def demo(out_dir: str, scene: str, seed: int) -> None:
     from embodied_pose.demo import run_demo
 
     run_demo(Path(out_dir), scene_name=scene, seed=seed, echo=click.echo)
+
+
+def _executor_config(workers: int | None, ray_address: str | None):
+    from embodied_pose.parallel import ExecutorConfig
+
+    return ExecutorConfig(workers=workers, ray_address=ray_address)
+
+
+@main.group()
+def dataset() -> None:
+    """The motion library (every clip retargeted once, split by subject) and synthetic training episodes."""
+
+
+@dataset.command(name="build")
+@click.option("--mocap", "mocap_dirs", required=True, multiple=True, type=click.Path(exists=True, file_okay=False),
+              help="A folder of mocap (BVH, ASF/AMC, AMASS npz), or a folder of such source folders; repeatable.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Library folder.")
+@click.option("--fps", "fps_out", type=float, default=30.0, show_default=True, help="Frame rate of the clips.")
+@click.option("--map", "map_path", type=click.Path(exists=True, dir_okay=False),
+              help="Landmark map JSON for rigs the automatic map cannot read (see `retarget --map`).")
+@click.option("--workers", type=click.IntRange(min=1), help="Parallel tasks (default: cores or the cluster's CPUs).")
+@click.option("--ray-address", help="Run the tasks on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the build report as JSON.")
+def dataset_build(mocap_dirs: tuple[str, ...], out_dir: str, fps_out: float, map_path: str | None,
+                  workers: int | None, ray_address: str | None, json_out: str | None) -> None:
+    """Retarget every clip once into a library (cached by content: a re-run does only new or changed files)."""
+    from embodied_pose.dataset.library import BuildReport, RetargetSettings, build_library, library_summary
+    from embodied_pose.motion.resample import check_fps_out
+
+    check_fps_out(fps_out)
+    settings = RetargetSettings(fps_out=fps_out, landmark_map=Path(map_path).read_text() if map_path else None)
+    try:
+        report = build_library(mocap_dirs, out_dir, settings=settings,
+                               executor=_executor_config(workers, ray_address), echo=click.echo)
+    except KeyboardInterrupt as exc:
+        done = exc.args[0] if exc.args and isinstance(exc.args[0], BuildReport) else None
+        n = f"{done.retargeted} clips retargeted, " if done else ""
+        click.echo(f"interrupted: {n}the index lists every finished clip; run the same command to continue",
+                   err=True)
+        sys.exit(130)
+    from embodied_pose.dataset.library import MotionLibrary
+
+    index = MotionLibrary(out_dir).index
+    summary = library_summary(index)
+    click.echo(f"{summary['clips']} clips, {summary['minutes']:.1f} min in {out_dir} "
+               f"({report.retargeted} retargeted, {report.cached} cached, {len(report.failed)} failed, "
+               f"{len(report.duplicates)} duplicate trials skipped) in {report.seconds:.0f} s on "
+               f"{report.workers} {report.backend} worker(s)")
+    click.echo(f"{'source':<14}{'clips':>7}{'minutes':>9}{'train':>8}{'valid':>8}{'test':>8}{'failed':>8}")
+    for name, s in summary["sources"].items():
+        click.echo(f"{name:<14}{s['clips']:>7}{s['minutes']:>9.1f}{s['train_minutes']:>8.1f}"
+                   f"{s['validation_minutes']:>8.1f}{s['test_minutes']:>8.1f}{s['failures']:>8}")
+    for split, s in summary["splits"].items():
+        click.echo(f"{split:>10}: {s['clips']} clips, {s['minutes']:.1f} min, subjects {', '.join(s['subjects'])}")
+    for f in report.failed:
+        click.echo(f"failed: {f['input']}: {f['reason']}")
+    _write_json(json_out, report.to_dict(index))
+
+
+@dataset.command(name="episodes")
+@click.argument("library", type=click.Path(exists=True, file_okay=False))
+@click.option("--split", type=click.Choice(["train", "validation", "test"]), default="train", show_default=True)
+@click.option("--count", type=click.IntRange(min=1), required=True, help="Number of episodes.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Folder for the shards.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--shard-size", type=click.IntRange(min=1), default=64, show_default=True, help="Episodes per shard.")
+@click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True,
+              help="Episode length in frames (clipped to the clip).")
+@click.option("--weighting", type=click.Choice(["category", "duration", "clip"]), default="category",
+              show_default=True, help="How clips are drawn: every motion category equally, by duration, or uniform.")
+@click.option("--workers", type=click.IntRange(min=1), help="Parallel tasks (default: cores or the cluster's CPUs).")
+@click.option("--ray-address", help="Run the tasks on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the job's figures as JSON.")
+def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: int, shard_size: int, frames: int,
+                     weighting: str, workers: int | None, ray_address: str | None, json_out: str | None) -> None:
+    """Synthetic training episodes (the paper's appendix): augmented clips in random rooms, random cameras,
+    corrupted 2D keypoints; written as shards a trainer streams."""
+    from dataclasses import asdict, replace
+
+    from embodied_pose.dataset.episode_job import make_episode_shards
+    from embodied_pose.dataset.episodes import EpisodeConfig
+    from embodied_pose.dataset.library import MotionLibrary
+
+    config = replace(EpisodeConfig(), frames=frames)
+    report = make_episode_shards(MotionLibrary(library), split, count, out_dir, seed=seed, shard_size=shard_size,
+                                 config=config, weighting=weighting,
+                                 executor=_executor_config(workers, ray_address), echo=click.echo)
+    click.echo(f"{report.episodes} episodes ({report.frames} frames) from {report.clips} {split} clips -> "
+               f"{report.shards} shards in {out_dir}, {report.seconds:.1f} s, {report.frames_per_second:.0f} "
+               f"frames/s on {report.workers} {report.backend} worker(s)")
+    _write_json(json_out, {**asdict(report), "frames_per_second": report.frames_per_second})
+
+
+@dataset.command(name="info")
+@click.argument("library", type=click.Path(exists=True, file_okay=False))
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the summary as JSON.")
+def dataset_info(library: str, json_out: str | None) -> None:
+    """Clips, minutes, subjects and licences of a library, per source and split."""
+    from embodied_pose.dataset.library import MotionLibrary
+
+    lib = MotionLibrary(library)
+    summary = lib.summary()
+    click.echo(f"{summary['clips']} clips, {summary['minutes']:.1f} min")
+    for split, s in summary["splits"].items():
+        click.echo(f"{split:>10}: {s['clips']} clips, {s['minutes']:.1f} min, subjects {', '.join(s['subjects'])}")
+    for name, src in lib.index["sources"].items():
+        click.echo(f"{name}: use {src['use']}; {src['licence']}")
+    _write_json(json_out, summary)
 
 
 @main.command()

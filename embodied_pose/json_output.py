@@ -26,7 +26,7 @@ def json_ready(value: Any) -> Any:
 
 
 def write_json(path: str | Path, data: Any) -> None:
-    """Write `data` as indented strict JSON (NaN -> null), creating the parent folder."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(json_ready(data), indent=2, allow_nan=False))
+    """Write `data` as indented strict JSON (NaN -> null), creating the parent folder; whole or not at all."""
+    from embodied_pose.atomic_io import write_text_atomic
+
+    write_text_atomic(path, json.dumps(json_ready(data), indent=2, allow_nan=False))

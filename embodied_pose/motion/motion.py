@@ -3,6 +3,8 @@
 Motion npz fields: ``pose`` (T, 75) float with T >= 1, ``fps`` scalar, ``height`` scalar (m), ``mass``
 scalar (kg), optional ``segment_scale`` (24,), optional ``joint_offsets`` (24, 3), optional ``name``
 (str), ``format`` = "embodied-pose-motion", ``version`` = 1. The scalars must be 0-d finite numbers.
+Written files also carry ``joints`` (T, 24, 3): the world positions of the 24 joints (SMPL order, metres,
+z up), so a user can plot or compare a motion without this package; readers recompute them from the pose.
 """
 
 from __future__ import annotations
@@ -62,8 +64,8 @@ class Motion:
         """Frames start..stop as a new Motion (MotionError when that leaves no frame)."""
         return Motion(self.pose[start:stop], self.fps, self.body, self.name, dict(self.meta))
 
-    def save(self, path: str | Path) -> None:
-        """Write the motion npz described in the module docstring."""
+    def npz_fields(self) -> dict[str, np.ndarray]:
+        """The arrays of the motion npz described in the module docstring (joints included)."""
         fields = {
             "format": np.array(MOTION_FORMAT), "version": np.array(1), "pose": self.pose,
             "fps": np.array(self.fps), "height": np.array(self.body.height),
@@ -73,7 +75,14 @@ class Motion:
             fields["segment_scale"] = self.body.segment_scale
         if self.body.joint_offsets is not None:
             fields["joint_offsets"] = self.body.joint_offsets
-        np.savez_compressed(Path(path), **fields)
+        fields["joints"] = self.joints()
+        return fields
+
+    def save(self, path: str | Path) -> None:
+        """Write the motion npz described in the module docstring (whole or not at all)."""
+        from embodied_pose.atomic_io import write_npz_atomic
+
+        write_npz_atomic(path, self.npz_fields())
 
 
 def _scalar_field(data: dict | np.lib.npyio.NpzFile, key: str, path: str | Path) -> float:

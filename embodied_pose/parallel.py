@@ -1,0 +1,217 @@
+"""One parallel executor, two backends: local processes (default, no extra dependency) or a Ray cluster.
+
+The same task function runs either way, so a library build or an episode job is the same on a laptop and
+on a cluster (`--ray-address auto|HOST:PORT`, the ``[scale]`` extra). A task is ``fn(shared, item)``:
+``shared`` is sent once per worker (a process pool's initializer, or one ``ray.put``), the items one by one.
+Results come back as they finish, each with its item's index, and a task that raises is returned as a
+:class:`TaskFailure` instead of stopping the others: a long build reports and skips its bad inputs.
+
+Workers run with one BLAS thread each (``OMP_NUM_THREADS=1`` etc., as Ray's own workers do), so results are
+the same bytes on every backend and worker count.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["ExecutorConfig", "ParallelExecutor", "TaskFailure", "SINGLE_THREAD_ENV"]
+
+#: Environment of every worker process: one thread per BLAS / OpenMP library.
+SINGLE_THREAD_ENV: dict[str, str] = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+
+
+@dataclass(frozen=True)
+class ExecutorConfig:
+    """workers: parallel tasks (local processes, or Ray tasks in flight; None: the machine's cores);
+    ray_address: None for local processes, else passed to ``ray.init(address=...)`` ('auto' joins the
+    cluster this machine belongs to, 'HOST:PORT' a head node)."""
+
+    workers: int | None = None
+    ray_address: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise ValueError(f"workers must be at least 1, got {self.workers}")
+
+    @property
+    def backend(self) -> str:
+        """'ray' or 'local'."""
+        return "ray" if self.ray_address else "local"
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task that raised: its exception type and message (one line) and the worker's traceback text."""
+
+    error: str
+    message: str
+    traceback: str
+
+    def line(self) -> str:
+        """One line for a report: 'ErrorType: message'."""
+        first = self.message.strip().splitlines()[0] if self.message.strip() else ""
+        return f"{self.error}: {first}" if first else self.error
+
+
+def _is_loopback(address: str) -> bool:
+    """Whether a Ray address 'HOST:PORT' names this machine's loopback interface."""
+    host = address.rsplit(":", 1)[0].strip("[]").lower()
+    return host in ("localhost", "::1") or host.startswith("127.")
+
+
+# the shared object of a local worker process (set once by the pool's initializer; one per process)
+_WORKER_SHARED: dict[str, Any] = {}
+
+
+def _init_local_worker(shared: Any) -> None:
+    _WORKER_SHARED["shared"] = shared
+
+
+def _call(fn: Callable[[Any, Any], Any], shared: Any, item: Any) -> Any:
+    try:
+        return fn(shared, item)
+    except Exception as exc:  # a task's failure is data for the report, not the end of the run
+        return TaskFailure(type(exc).__name__, str(exc), traceback.format_exc())
+
+
+def _run_local_task(fn: Callable[[Any, Any], Any], item: Any) -> Any:
+    return _call(fn, _WORKER_SHARED.get("shared"), item)
+
+
+class ParallelExecutor:
+    """Runs ``fn(shared, item)`` over items on the configured backend.
+
+    Use as a context manager (a Ray connection made here is closed on exit)::
+
+        with ParallelExecutor(ExecutorConfig(workers=2)) as ex:
+            for index, result in ex.map_unordered(task, items, shared=clips):
+                ...
+
+    ``fn`` must be a module-level function (it is pickled by name); ``shared`` and the items must pickle.
+    """
+
+    def __init__(self, config: ExecutorConfig | None = None) -> None:
+        self.config = config or ExecutorConfig()
+        self._ray: Any = None
+        self._owns_ray = False
+
+    @property
+    def workers(self) -> int:
+        """Parallel tasks: the configured count, else the cluster's CPUs (Ray) or this machine's cores."""
+        if self.config.workers is not None:
+            return self.config.workers
+        if self._ray is not None:
+            return max(1, int(self._ray.cluster_resources().get("CPU", 1)))
+        return max(1, os.cpu_count() or 1)
+
+    def __enter__(self) -> ParallelExecutor:
+        if self.config.backend == "ray":
+            if _is_loopback(self.config.ray_address or ""):
+                # Ray otherwise resolves 127.0.0.1 to the machine's outward interface; read at Ray's import
+                os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+            try:
+                import ray
+            except ImportError:
+                raise ValueError(
+                    "--ray-address needs Ray: pip install 'embodied-pose[scale]'"
+                ) from None
+            if not ray.is_initialized():
+                ray.init(address=self.config.ray_address, log_to_driver=False,
+                         runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)})
+                self._owns_ray = True
+            self._ray = ray
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._ray is not None and self._owns_ray:
+            self._ray.shutdown()
+        self._ray = None
+        self._owns_ray = False
+
+    def map_unordered(
+        self, fn: Callable[[Any, Any], Any], items: Iterable[Any], *, shared: Any = None
+    ) -> Iterator[tuple[int, Any]]:
+        """(index, result or TaskFailure) for every item, in the order tasks finish.
+
+        At most ``workers`` tasks are in flight, so a long item list is not all submitted at once.
+        """
+        items = list(items)
+        if not items:
+            return
+        if self.config.backend == "ray":
+            if self._ray is None:
+                raise RuntimeError("use ParallelExecutor as a context manager for the Ray backend")
+            yield from self._map_ray(fn, items, shared)
+        else:
+            yield from self._map_local(fn, items, shared)
+
+    def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
+        workers = min(self.workers, len(items))
+        context = multiprocessing.get_context("spawn")  # fork would copy a parent's threads and MuJoCo state
+        saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
+        os.environ.update(SINGLE_THREAD_ENV)  # inherited by the workers spawned below, restored after
+        try:
+            pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker,
+                                       initargs=(shared,))
+            # start every worker now, while the environment holds one thread per library
+            warm = [pool.submit(os.getpid) for _ in range(workers)]
+            wait(warm)
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        with pool:
+            pending: dict[Future, int] = {}
+            next_item = 0
+            try:
+                while next_item < len(items) or pending:
+                    while next_item < len(items) and len(pending) < workers:
+                        pending[pool.submit(_run_local_task, fn, items[next_item])] = next_item
+                        next_item += 1
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        index = pending.pop(future)
+                        try:
+                            result = future.result()
+                        except Exception as exc:  # the worker process itself died (out of memory, a crash)
+                            result = TaskFailure(type(exc).__name__, str(exc), traceback.format_exc())
+                        yield index, result
+            finally:
+                for future in pending:
+                    future.cancel()
+
+    def _map_ray(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
+        ray = self._ray
+        remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        shared_ref = ray.put(shared)
+        workers = self.workers
+        pending: dict[Any, int] = {}
+        next_item = 0
+        try:
+            while next_item < len(items) or pending:
+                while next_item < len(items) and len(pending) < workers:
+                    pending[remote.remote(fn, shared_ref, items[next_item])] = next_item
+                    next_item += 1
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    index = pending.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except Exception as exc:  # the worker died, or the result could not be fetched
+                        result = TaskFailure(type(exc).__name__, str(exc), traceback.format_exc())
+                    yield index, result
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)

@@ -1,0 +1,48 @@
+"""The parallel executor: local processes and a real Ray head on loopback run the same tasks."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
+
+sys.path.insert(0, str(Path(__file__).parent))
+from parallel_tasks import scaled  # noqa: E402
+
+
+def _run(config: ExecutorConfig, items: list[int]) -> dict[int, object]:
+    with ParallelExecutor(config) as ex:
+        return dict(ex.map_unordered(scaled, items, shared={"factor": 3}))
+
+
+def test_local_processes_return_every_result_with_its_index():
+    out = _run(ExecutorConfig(workers=2), [4, 1, 7, 2, 9])
+    assert sorted(out) == [0, 1, 2, 3, 4]
+    assert [out[i][0] for i in range(5)] == [12, 3, 21, 6, 27]
+    assert all(threads == 1 for _, threads in out.values())  # one BLAS thread per worker
+
+
+def test_a_failing_task_is_reported_and_the_others_finish():
+    out = _run(ExecutorConfig(workers=2), [1, -5, 2])
+    assert out[0][0] == 3 and out[2][0] == 6
+    assert isinstance(out[1], TaskFailure)
+    assert out[1].line() == "ValueError: negative item -5"
+    assert "Traceback" in out[1].traceback
+
+
+def test_no_items_no_work():
+    assert _run(ExecutorConfig(workers=2), []) == {}
+
+
+def test_workers_must_be_positive():
+    with pytest.raises(ValueError, match="at least 1"):
+        ExecutorConfig(workers=0)
+
+
+def test_ray_head_on_loopback_runs_the_same_tasks(ray_address):
+    out = _run(ExecutorConfig(workers=2, ray_address=ray_address), [4, -1, 7])
+    assert out[0] == (12, 1) and out[2] == (21, 1)
+    assert isinstance(out[1], TaskFailure) and "negative item -1" in out[1].line()
