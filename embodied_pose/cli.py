@@ -49,9 +49,11 @@ def _require_suffix(path: str, option: str, suffixes: tuple[str, ...]) -> None:
 @click.option("--fps-in", type=float, help="Override the file's frame rate (some headers are wrong).")
 @click.option("--unit", help="Length unit of a BVH file: m, cm, mm, inch or a scale to metres (default: detect).")
 @click.option("--up", type=click.Choice(["y", "z"]), help="Up axis of a BVH file (default: detect).")
+@click.option("--map", "map_path", type=click.Path(exists=True, dir_okay=False),
+              help="Landmark map JSON naming the source joints of our landmarks (README: 'Landmark map').")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the retargeting figures as JSON.")
 def retarget(source: str, amc: str | None, out: str, height: float | None, fps_out: float, fps_in: float | None,
-             unit: str | None, up: str | None, json_out: str | None) -> None:
+             unit: str | None, up: str | None, map_path: str | None, json_out: str | None) -> None:
     """Retarget a mocap file (BVH, ASF+AMC, AMASS npz) onto our skeleton and write a motion npz."""
     from embodied_pose.motion.retarget import retarget_file
 
@@ -63,7 +65,7 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
         except ValueError:
             unit_arg = unit
     motion = retarget_file(source, amc=amc, out=out, height=height, fps_out=fps_out, unit=unit_arg, up=up,
-                           fps_in=fps_in, progress=True)
+                           fps_in=fps_in, progress=True, landmark_map=map_path)
     info = {k: v for k, v in motion.meta.items() if isinstance(v, int | float | str)}
     info.update(frames=len(motion), fps=motion.fps, height=motion.body.height, out=out)
     for key, value in info.items():
@@ -397,9 +399,31 @@ def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: i
                                  config=config, weighting=weighting,
                                  executor=_executor_config(workers, ray_address), echo=click.echo)
     click.echo(f"{report.episodes} episodes ({report.frames} frames) from {report.clips} {split} clips -> "
-               f"{report.shards} shards in {out_dir}, {report.seconds:.1f} s, {report.frames_per_second:.0f} "
-               f"frames/s on {report.workers} {report.backend} worker(s)")
-    _write_json(json_out, {**asdict(report), "frames_per_second": report.frames_per_second})
+               f"{report.shards} shards in {out_dir}, {report.seconds:.1f} s ({report.load_seconds:.1f} s loading), "
+               f"{report.generation_frames_per_second:.0f} frames/s on {report.workers} {report.backend} worker(s)")
+    _write_json(json_out, {**asdict(report), "frames_per_second": report.frames_per_second,
+                           "generation_frames_per_second": report.generation_frames_per_second})
+
+
+@dataset.command(name="preview")
+@click.argument("episodes_dir", type=click.Path(exists=True, file_okay=False))
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
+@click.option("--count", type=click.IntRange(min=1, max=24), default=4, show_default=True, help="Episodes to draw.")
+@click.option("--first", type=click.IntRange(min=0), default=0, show_default=True, help="First episode drawn.")
+def dataset_preview(episodes_dir: str, out: str, count: int, first: int) -> None:
+    """Draw episodes of an episode folder: the camera's view with the corrupted keypoints, and the room from
+    above with the path and the camera."""
+    from itertools import islice
+
+    from embodied_pose.dataset.episodes import iter_episodes
+    from embodied_pose.render.episode_preview import write_episode_preview
+
+    _require_suffix(out, "--out", (".png",))
+    episodes = list(islice(iter_episodes(episodes_dir), first, first + count))
+    if not episodes:
+        raise click.ClickException(f"{episodes_dir}: fewer than {first + 1} episodes")
+    write_episode_preview(episodes, out)
+    click.echo(f"{len(episodes)} episodes drawn -> {out}")
 
 
 @dataset.command(name="info")

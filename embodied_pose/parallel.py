@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -74,7 +76,19 @@ _WORKER_SHARED: dict[str, Any] = {}
 
 
 def _init_local_worker(shared: Any) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's to handle
     _WORKER_SHARED["shared"] = shared
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Shut a pool down without waiting for running tasks (an interrupt must not wait a minute)."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the pool has no public kill
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5)
 
 
 def _call(fn: Callable[[Any, Any], Any], shared: Any, item: Any) -> Any:
@@ -155,42 +169,53 @@ class ParallelExecutor:
         else:
             yield from self._map_local(fn, items, shared)
 
-    def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
-        workers = min(self.workers, len(items))
+    def _start_pool(self, workers: int, shared: Any) -> ProcessPoolExecutor:
+        """A pool of ``workers`` spawned processes with one BLAS thread each, all started now."""
         context = multiprocessing.get_context("spawn")  # fork would copy a parent's threads and MuJoCo state
         saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
         os.environ.update(SINGLE_THREAD_ENV)  # inherited by the workers spawned below, restored after
         try:
             pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker,
                                        initargs=(shared,))
-            # start every worker now, while the environment holds one thread per library
-            warm = [pool.submit(os.getpid) for _ in range(workers)]
-            wait(warm)
+            wait([pool.submit(os.getpid) for _ in range(workers)])
         finally:
             for k, v in saved.items():
                 if v is None:
                     os.environ.pop(k, None)
                 else:
                     os.environ[k] = v
-        with pool:
-            pending: dict[Future, int] = {}
-            next_item = 0
-            try:
-                while next_item < len(items) or pending:
-                    while next_item < len(items) and len(pending) < workers:
-                        pending[pool.submit(_run_local_task, fn, items[next_item])] = next_item
-                        next_item += 1
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        index = pending.pop(future)
-                        try:
-                            result = future.result()
-                        except Exception as exc:  # the worker process itself died (out of memory, a crash)
-                            result = TaskFailure(type(exc).__name__, str(exc), traceback.format_exc())
-                        yield index, result
-            finally:
-                for future in pending:
-                    future.cancel()
+        return pool
+
+    def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
+        """A worker that dies (out of memory, a crash) fails the tasks in flight; a fresh pool runs the rest.
+        On an interrupt the workers are stopped at once (they ignore SIGINT: the driver decides)."""
+        workers = min(self.workers, len(items))
+        pool = self._start_pool(workers, shared)
+        pending: dict[Future, int] = {}
+        next_item = 0
+        try:
+            while next_item < len(items) or pending:
+                while next_item < len(items) and len(pending) < workers:
+                    pending[pool.submit(_run_local_task, fn, items[next_item])] = next_item
+                    next_item += 1
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                broken = False
+                for future in done:
+                    index = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool as exc:
+                        broken = True
+                        result = TaskFailure("WorkerDied", f"the worker process died ({exc})", traceback.format_exc())
+                    yield index, result
+                if broken:
+                    for index in list(pending.values()):
+                        yield index, TaskFailure("WorkerDied", "a worker process died while this task ran", "")
+                    pending.clear()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    pool = self._start_pool(workers, shared)
+        finally:
+            _stop_pool(pool)
 
     def _map_ray(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
         ray = self._ray

@@ -10,3 +10,10 @@ def scaled(shared: dict, item: int) -> tuple[int, int]:
     if item < 0:
         raise ValueError(f"negative item {item}")
     return item * shared["factor"], int(os.environ.get("OPENBLAS_NUM_THREADS", "0"))
+
+
+def dies_on_13(shared: dict, item: int) -> int:
+    """Kills its own worker process on item 13 (as an out-of-memory kill would); else item + 1."""
+    if item == 13:
+        os._exit(3)
+    return item + 1

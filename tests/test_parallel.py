@@ -10,7 +10,7 @@ import pytest
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 
 sys.path.insert(0, str(Path(__file__).parent))
-from parallel_tasks import scaled  # noqa: E402
+from parallel_tasks import dies_on_13, scaled  # noqa: E402
 
 
 def _run(config: ExecutorConfig, items: list[int]) -> dict[int, object]:
@@ -31,6 +31,17 @@ def test_a_failing_task_is_reported_and_the_others_finish():
     assert isinstance(out[1], TaskFailure)
     assert out[1].line() == "ValueError: negative item -5"
     assert "Traceback" in out[1].traceback
+
+
+def test_a_dead_worker_fails_its_tasks_and_a_fresh_pool_runs_the_rest():
+    items = [1, 13, 2, 3, 4, 5]
+    with ParallelExecutor(ExecutorConfig(workers=2)) as ex:
+        out = dict(ex.map_unordered(dies_on_13, items))
+    assert sorted(out) == list(range(6))
+    assert isinstance(out[1], TaskFailure) and out[1].error == "WorkerDied"
+    finished = {items[i]: r for i, r in out.items() if not isinstance(r, TaskFailure)}
+    assert all(r == item + 1 for item, r in finished.items())
+    assert {3, 4, 5} <= set(finished)  # submitted after the death, run by the fresh pool
 
 
 def test_no_items_no_work():

@@ -46,7 +46,8 @@ def clip_weights(entries: list[dict[str, Any]], weighting: str = "category") -> 
 
 @dataclass(frozen=True)
 class EpisodeJobReport:
-    """What was written: episodes, frames, shards, seconds, workers and backend, the clips drawn from."""
+    """What was written: episodes, frames, shards, seconds (all; load_seconds of them loading the clips and
+    starting the workers), workers and backend, the clips drawn from."""
 
     out: str
     episodes: int
@@ -57,18 +58,28 @@ class EpisodeJobReport:
     backend: str
     clips: int
     split: str
+    load_seconds: float = 0.0
 
     @property
     def frames_per_second(self) -> float:
+        """Episode frames per second of the whole job."""
         return self.frames / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def generation_frames_per_second(self) -> float:
+        """Episode frames per second once the clips are loaded and the workers started."""
+        busy = self.seconds - self.load_seconds
+        return self.frames / busy if busy > 0 else float("nan")
 
 
 def _shard_task(shared: dict[str, Any], item: tuple[int, int]) -> dict[str, Any]:
     """Worker: one shard's npz bytes and its figures. item: (first episode index, count)."""
     first, count = item
+    t0 = time.perf_counter()
     arrays = generate_shard(shared["clips"], shared["seed"], first, count, shared["config"], shared["bodies"],
                             shared["weights"])
-    return {"npz": npz_bytes(arrays), "count": count, "frames": int(len(arrays["pose"])), "first_index": first}
+    return {"npz": npz_bytes(arrays), "count": count, "frames": int(len(arrays["pose"])), "first_index": first,
+            "seconds": time.perf_counter() - t0}
 
 
 def make_episode_shards(
@@ -117,9 +128,12 @@ def make_episode_shards(
         bar = tqdm(total=count, unit="episode", desc=f"episodes ({split})", dynamic_ncols=True)
     executor = executor or ExecutorConfig()
     frames = 0
+    load_seconds = None
     with ParallelExecutor(executor) as ex:
         workers = min(ex.workers, len(items))
         for i, result in ex.map_unordered(_shard_task, items, shared=shared):
+            if load_seconds is None:  # the first shard's own time is counted as generation
+                load_seconds = max(0.0, time.perf_counter() - t0 - result["seconds"])
             if isinstance(result, TaskFailure):
                 raise RuntimeError(f"shard {i} failed: {result.line()}\n{result.traceback}")
             path = out / f"shard_{i:05d}.npz"
@@ -136,4 +150,5 @@ def make_episode_shards(
     write_manifest(out, [results[i] for i in range(len(items))], config=config, seed=seed,
                    extra={"library": str(library.path), "split": split, "weighting": weighting,
                           "clips": [e["id"] for e in entries]})
-    return EpisodeJobReport(str(out), count, frames, len(items), seconds, workers, executor.backend, len(clips), split)
+    return EpisodeJobReport(str(out), count, frames, len(items), seconds, workers, executor.backend, len(clips), split,
+                            load_seconds or 0.0)

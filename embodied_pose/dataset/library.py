@@ -37,7 +37,7 @@ import numpy as np
 
 from embodied_pose.atomic_io import npz_bytes, write_bytes_atomic, write_json_atomic
 from embodied_pose.body.skeleton import Body
-from embodied_pose.dataset.sources import SPLITS, SourceInfo, category_from_text, source_info
+from embodied_pose.dataset.sources import SPLITS, SourceInfo, source_info
 from embodied_pose.motion.motion import Motion, MotionError, load_motion
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 
@@ -374,6 +374,9 @@ def build_library(
     clips_found = discover_clips(mocap_dirs)
     infos = {c.source: source_info(c.source, c.folder) for c in clips_found}
     clips, duplicates = _select_duplicates(clips_found, infos)
+    # a trial described in one source (cmu/SOURCES.md) is described for its copies in the others too
+    trial_notes = {infos[c.source].trial_of(c.stem): c.description for c in clips_found
+                   if c.description and infos[c.source].trial_of(c.stem)}
 
     splits: dict[str, str] = dict(old.get("splits", {})) if old else {}  # subject -> split
     old_clips = {(c["input"], c["key"]): c for c in old["clips"]} if old else {}
@@ -394,12 +397,13 @@ def build_library(
         subject = info.subject_of(clip.stem)
         split = splits.setdefault(subject, info.split_of(subject))
         folders = clip.path.relative_to(clip.folder).parent.as_posix()
+        description = clip.description or trial_notes.get(info.trial_of(clip.stem), "")
         entry = {
             "id": clip.input.rsplit(".", 1)[0], "file": _clip_file_name(clip, key), "input": clip.input,
             "sha256": sha, "key": key, "source": clip.source, "subject": subject,
             "trial": info.trial_of(clip.stem), "split": split,
-            "category": category_from_text(clip.stem, folders if folders != "." else "", clip.description),
-            "description": clip.description,
+            "category": info.category_of(clip.stem, folders if folders != "." else "", description),
+            "description": description,
         }
         if clip.path.suffix.lower() == ".amc" and clip.asf is None:
             failures[clip.input] = {"input": clip.input, "source": clip.source, "key": key,

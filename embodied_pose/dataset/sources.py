@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,6 +43,16 @@ def _cmu_subject(stem: str) -> str | None:
 def _cmu_trial(stem: str) -> str | None:
     m = re.match(r"^(\d+)_(\d+)", stem)
     return f"cmu{int(m.group(1)):02d}_{int(m.group(2)):02d}" if m else None
+
+
+#: What each CMU subject of the shared folders mostly does (MORE_SOURCES.md, the CMU index): the category
+#: of a trial whose own description is unknown.
+_CMU_SUBJECT_CATEGORY = {"cmu01": "climb", "cmu03": "walk", "cmu05": "dance", "cmu06": "throw", "cmu07": "walk"}
+
+
+def _cmu_category(stem: str) -> str | None:
+    sub = _cmu_subject(stem)
+    return _CMU_SUBJECT_CATEGORY.get(sub) if sub else None
 
 
 def _hdm05_subject(stem: str) -> str | None:
@@ -79,17 +90,19 @@ class SourceInfo:
         splits: subject id -> split for the held-out subjects; the others are 'train' ('validation' for a
             validation-only source).
         prefer: rank of this source's copy of a duplicated trial (lower wins: the original capture first).
+        category: file stem -> the category to use when the names and descriptions name none (None: 'other').
         hashed: subjects not in ``splits`` get :func:`hashed_split` (a user's source) instead of 'train'.
     """
 
     name: str
     licence: str
     use: str = "training"
-    subject: object = None  # Callable[[str], str | None]
-    trial: object = None  # Callable[[str], str | None]
+    subject: Callable[[str], str | None] | None = None
+    trial: Callable[[str], str | None] | None = None
     splits: dict[str, str] = field(default_factory=dict)
     prefer: int = 5
     hashed: bool = False
+    category: Callable[[str], str | None] | None = None
 
     def subject_of(self, stem: str) -> str:
         """The subject id of a clip whose file stem is ``stem``."""
@@ -100,6 +113,14 @@ class SourceInfo:
         """The trial id shared by copies of one recording (None: not known to be duplicated)."""
         return self.trial(stem) if callable(self.trial) else None
 
+    def category_of(self, stem: str, *texts: str) -> str:
+        """The motion category from the file stem and texts (folders, a description), else the source's
+        default for the file, else 'other'."""
+        found = category_from_text(stem, *texts)
+        if found == "other" and callable(self.category):
+            return self.category(stem) or "other"
+        return found
+
     def split_of(self, subject: str) -> str:
         """Which split a subject belongs to under this source's rule."""
         if subject in self.splits:
@@ -109,8 +130,9 @@ class SourceInfo:
         return hashed_split(subject) if self.hashed else "train"
 
 
-# CMU subjects held out: 07 (twelve walks) for validation, 03 (walks on uneven terrain) for test.
-_CMU_SPLITS = {"cmu07": "validation", "cmu03": "test"}
+# CMU subjects held out: 03 (walks on uneven terrain) for test. Subject 07's twelve walks train: without
+# them the train split holds half a minute of walking (the SFU walks and ACCAD runs validate walking).
+_CMU_SPLITS = {"cmu03": "test"}
 # HDM05: five actors; mm validates, tr tests, bd / bk / dg train.
 _HDM05_SPLITS = {"hdm05_mm": "validation", "hdm05_tr": "test"}
 # ReActIdle: file names number the performer (acted and genuine takes of one person share it).
@@ -121,9 +143,12 @@ _REACTIDLE_SPLITS = {"reactidle_002": "validation", "reactidle_011": "validation
 KNOWN_SOURCES: dict[str, SourceInfo] = {
     s.name: s
     for s in (
-        SourceInfo("cmu", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=1),
-        SourceInfo("cmu_amc", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=0),
-        SourceInfo("cmu_iclone", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=2),
+        SourceInfo("cmu", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=1,
+                   category=_cmu_category),
+        SourceInfo("cmu_amc", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=0,
+                   category=_cmu_category),
+        SourceInfo("cmu_iclone", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=2,
+                   category=_cmu_category),
         SourceInfo(
             "hdm05",
             "HDM05, Creative Commons Attribution-ShareAlike 3.0. Acknowledge: \"The data used in this project was "

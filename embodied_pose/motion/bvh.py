@@ -27,7 +27,9 @@ Forward kinematics (the BVH convention): the local transform of a joint is a tra
 rotations in the order they are listed, i.e. ``R_local = R_c1 @ R_c2 @ R_c3`` for channels
 ``c1 c2 c3`` (angles in degrees). World transforms chain from the root:
 ``R_j = R_parent @ R_local``, ``p_j = p_parent + R_parent @ t_local``. Any number of channels
-per joint is accepted (position channels on non-root joints too), as are several ROOTs.
+per joint is accepted (position channels on non-root joints too), as are several ROOTs. Files whose
+non-root position channels merely repeat the OFFSET (Blender exports such as ReActIdle's, 6 channels
+on every joint) are detected and read with the channels replacing the offset.
 
 After FK the reader converts to the project's frame: it scales by the detected or given unit
 and rotates Y-up files into Z-up with the proper rotation ``x -> x, y -> z, z -> -y``.
@@ -55,7 +57,15 @@ from embodied_pose.motion.skeletal import (
     standing_height,
 )
 
-__all__ = ["BvhJoint", "BvhSkeleton", "detect_family", "parse_bvh", "read_bvh", "bvh_forward_kinematics"]
+__all__ = [
+    "BvhJoint",
+    "BvhSkeleton",
+    "bvh_forward_kinematics",
+    "detect_family",
+    "parse_bvh",
+    "position_channels_replace_offset",
+    "read_bvh",
+]
 
 _CHANNELS = {
     "xposition": ("pos", 0),
@@ -369,12 +379,17 @@ def _axis_rotations(axis: int, angles_deg: np.ndarray) -> np.ndarray:
     return elementary_rotation("xyz"[axis], np.deg2rad(angles_deg))
 
 
-def bvh_forward_kinematics(skel: BvhSkeleton, frames: np.ndarray | slice | None = None) -> np.ndarray:
+def bvh_forward_kinematics(
+    skel: BvhSkeleton, frames: np.ndarray | slice | None = None, *, replace_offsets: bool = False
+) -> np.ndarray:
     """World joint positions of a parsed BVH, in file units and file axes.
 
     Args:
         skel: the parsed file.
         frames: optional selection of frames (indices, slice or mask) to evaluate.
+        replace_offsets: a non-root joint's position channels REPLACE its OFFSET components
+            instead of adding to them (the ReActIdle / Blender-export quirk, see
+            :func:`position_channels_replace_offset`); the root always adds.
 
     Returns:
         (T, J, 3) positions, J = ``len(skel.joints)`` (End Sites included).
@@ -392,7 +407,10 @@ def bvh_forward_kinematics(skel: BvhSkeleton, frames: np.ndarray | slice | None 
             kind, axis = _CHANNELS[ch.lower()]
             col = values[:, joint.first_column + k]
             if kind == "pos":
-                t[:, axis] += col
+                if replace_offsets and joint.parent >= 0:
+                    t[:, axis] = col
+                else:
+                    t[:, axis] += col
             else:
                 Rk = _axis_rotations(axis, col)
                 R = Rk if R is None else R @ Rk
@@ -406,6 +424,33 @@ def bvh_forward_kinematics(skel: BvhSkeleton, frames: np.ndarray | slice | None 
             pos[:, j] = pos[:, p] + np.einsum("tij,tj->ti", rot[:, p], t)
             rot[:, j] = rot[:, p] @ R
     return pos
+
+
+def position_channels_replace_offset(skel: BvhSkeleton, frames: np.ndarray | None = None) -> bool:
+    """Whether the non-root joints' position channels hold the joint's OFFSET itself, not a delta.
+
+    Some exporters (Blender's, as in the ReActIdle rig) write 6 channels on every joint with the
+    position channels equal to the OFFSET; the BVH convention (offset + channels) would then double
+    every bone. True when every non-root joint with position channels has them within 5 % (plus
+    2 % of the largest offset: ReActIdle's thighs translate by ~1 cm) of its OFFSET in the median
+    over ``frames`` (indices; default all), and at least one such joint has a non-zero OFFSET.
+    """
+    values = skel.values if frames is None else skel.values[frames]
+    scale = max((float(np.abs(j.offset).max()) for j in skel.joints), default=0.0)
+    seen_nonzero = False
+    for joint in skel.joints:
+        if joint.parent < 0:
+            continue
+        for k, ch in enumerate(joint.channels):
+            kind, axis = _CHANNELS[ch.lower()]
+            if kind != "pos":
+                continue
+            off = float(joint.offset[axis])
+            med = float(np.median(values[:, joint.first_column + k]))
+            if abs(med - off) > 0.05 * abs(off) + 0.02 * scale:
+                return False
+            seen_nonzero = seen_nonzero or abs(off) > 1e-3 * scale
+    return seen_nonzero
 
 
 def detect_family(names: tuple[str, ...] | list[str]) -> str:
@@ -494,19 +539,29 @@ def read_bvh(
         ``raw_height`` (file units), ``height_m``, ``floor_z`` (5th percentile of the per-frame
         lowest body point, metres), ``up`` (the file's up axis), ``up_source``, ``frame_time``,
         ``fps_source``, ``fps_suggested`` (only when the family is known to carry a wrong header),
-        ``first_frame_tpose`` (arms out in frame 0), ``first_frame_prepended`` (T-pose that also
-        jumps to frame 1: a rest frame prepended by the exporter), ``channels`` and ``notes``.
+        ``position_channels`` (``'replace offset'`` or ``'add to offset'``, see
+        :func:`position_channels_replace_offset`), ``first_frame_tpose`` (arms out in frame 0),
+        ``first_frame_prepended`` (T-pose that also jumps to frame 1: a rest frame prepended by the
+        exporter), ``channels`` and ``notes``.
 
     Raises:
         MotionFileError: malformed file (the message names the line).
     """
     skel = parse_bvh(path)
     path_str = str(path)
-    raw = bvh_forward_kinematics(skel)  # (T, J, 3) file units, file axes
-    names = skel.names
-    T = raw.shape[0]
     notes: list[str] = []
     meta: dict[str, Any] = {"format": "bvh", "header_frames": skel.header_frames}
+    T = skel.values.shape[0]
+    probe = np.unique(np.linspace(0, T - 1, min(T, 256)).round().astype(int))
+    replace = position_channels_replace_offset(skel, probe)
+    meta["position_channels"] = "replace offset" if replace else "add to offset"
+    if replace:
+        notes.append(
+            "non-root position channels equal the joints' OFFSETs: read as the local translation "
+            "(replacing the offset) instead of added to it"
+        )
+    raw = bvh_forward_kinematics(skel, replace_offsets=replace)  # (T, J, 3) file units, file axes
+    names = skel.names
 
     family = detect_family(names)
     meta["family"] = family

@@ -33,6 +33,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
 
 from embodied_pose.body.skeleton import JOINT_NAMES
 
@@ -107,6 +110,8 @@ class LandmarkTable:
         missing: list[str] = []
 
         def pick(entry: str) -> str | None:
+            if entry.lower() in have:  # a name that itself holds '|' (Blender's ``Armature|Hips``)
+                return entry
             for alt in entry.split("|"):
                 if alt.lower() in have:
                     return alt
@@ -232,15 +237,49 @@ LANDMARK_TABLES: dict[str, LandmarkTable] = {
 }
 
 
-def find_table(names: Sequence[str], family: str | None = None) -> LandmarkTable:
+def find_table(
+    names: Sequence[str],
+    family: str | None = None,
+    parents: Sequence[int] | np.ndarray | None = None,
+    positions: np.ndarray | None = None,
+    landmark_map: LandmarkTable | str | Path | None = None,
+) -> LandmarkTable:
     """The landmark table for a skeleton with joint ``names``.
 
-    The table of ``family`` is used when it exists and its joints are present; otherwise the first
-    table whose joints are all present (so a mislabelled family still works).
+    With ``landmark_map`` (a table or a map file, see :mod:`embodied_pose.motion.rig_map`) its
+    entries are used and the missing ones filled by the automatic map. Otherwise the table of
+    ``family`` when it exists and its joints are present; else the first fixed table whose joints
+    are all present (so a mislabelled family still works); else, given the skeleton's ``parents``
+    (J,) and optionally its ``positions`` ((J, 3) or (T, J, 3), metres, z up), the automatic table
+    read from the joint tree (:func:`~embodied_pose.motion.rig_map.auto_table`, family ``"auto"``).
 
     Raises:
-        KeyError: no table fits; the message lists the families tried and the missing joints.
+        KeyError: no table fits; one line naming the segments not found and how to name them
+            (``retarget --map map.json``), or, without ``parents``, the families tried.
+        ValueError: a bad map file or a map naming joints the skeleton lacks.
     """
+    from embodied_pose.motion import rig_map
+
+    if landmark_map is not None:
+        manual = landmark_map if isinstance(landmark_map, LandmarkTable) else rig_map.load_landmark_map(landmark_map)
+        label = str(landmark_map) if not isinstance(landmark_map, LandmarkTable) else "landmark map"
+        auto = None
+        if parents is not None:
+            try:
+                auto = rig_map.auto_table(names, parents, positions)
+            except KeyError as exc:
+                merged = rig_map.merge_tables(manual, None, names, label)
+                try:
+                    merged.resolve(names)
+                except KeyError:
+                    raise KeyError(f"{label} is incomplete and the rest {exc.args[0]}") from None
+                return merged
+        merged = rig_map.merge_tables(manual, auto, names, label)
+        try:
+            merged.resolve(names)
+        except KeyError as exc:
+            raise KeyError(f"{label} is incomplete: {exc.args[0]}") from None
+        return merged
     order = ([family] if family in LANDMARK_TABLES else []) + [f for f in LANDMARK_TABLES if f != family]
     problems: list[str] = []
     for fam in order:
@@ -251,4 +290,9 @@ def find_table(names: Sequence[str], family: str | None = None) -> LandmarkTable
             problems.append(str(exc.args[0]))
             continue
         return table
-    raise KeyError(f"no landmark table fits this skeleton (family {family!r}); " + "; ".join(problems))
+    if parents is None:
+        raise KeyError(f"no landmark table fits this skeleton (family {family!r}); " + "; ".join(problems))
+    try:
+        return rig_map.auto_table(names, parents, positions)
+    except KeyError as exc:
+        raise KeyError(f"no landmark table fits this skeleton: {exc.args[0]}") from None

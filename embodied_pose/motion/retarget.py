@@ -73,9 +73,10 @@ from embodied_pose.body.rotations import axis_angle_to_matrix, elementary_rotati
 from embodied_pose.body.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS, POSE_DIM, Body, ancestor_mask
 from embodied_pose.body.smpl import SMPL_TO_BODY
 from embodied_pose.body.surface import capsules_world
-from embodied_pose.motion.landmarks import LANDMARK_JOINTS, LandmarkTable, find_table
+from embodied_pose.motion.landmarks import LANDMARK_JOINTS, LANDMARK_TABLES, LandmarkTable, find_table
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.resample import check_fps_out, resample_axis_angle, resample_linear, sample_times
+from embodied_pose.motion.rig_map import landmark_sources, table_from_sources
 from embodied_pose.motion.skeletal import SkeletalMotion
 
 if TYPE_CHECKING:
@@ -1281,6 +1282,7 @@ def retarget(
     config: IKConfig | None = None,
     calibrate_toes: bool | None = None,
     settle_feet_on_floor: bool = True,
+    landmark_map: LandmarkTable | str | Path | None = None,
 ) -> Motion:
     """Retarget a source motion onto our skeleton (see the module docstring for the steps).
 
@@ -1307,15 +1309,16 @@ def retarget(
     ``toe_pitch_offset_deg`` and ``toe_stance_clamped_fraction`` (left, right; see
     :func:`calibrate_toe_targets`, zeros when not calibrated), ``stance_ankle_height`` (m, mean of
     :func:`stance_ankle_height`), ``feet_settled`` (the fractions of :func:`settle_feet`),
-    ``ik_seconds``, ``seconds``, ``notes``.
+    ``ik_seconds``, ``seconds``, ``notes``, ``landmark_sources`` (our joint name -> the source
+    joints used, plus ``pelvis_up``).
     """
     t_start = time.perf_counter()
     fps_out = check_fps_out(fps_out)
     _check_finite_positions(skeletal)
     family = skeletal.meta.get("family")
     try:
-        table = find_table(skeletal.names, family)
-    except KeyError as exc:
+        table = find_table(skeletal.names, family, skeletal.parents, skeletal.positions, landmark_map)
+    except (KeyError, ValueError) as exc:
         raise RetargetError(f"{skeletal.source or 'motion'}: {exc.args[0]}") from None
     notes: list[str] = []
     n_drop = leading_rest_frames(skeletal) if drop_rest_frame is None else int(bool(drop_rest_frame))
@@ -1393,6 +1396,7 @@ def retarget(
         "ik_seconds": ik_seconds,
         "seconds": time.perf_counter() - t_start,
         "notes": notes + list(skeletal.meta.get("notes", [])),
+        "landmark_sources": landmark_sources(table, skeletal.names),
     }
     name = Path(skeletal.source).stem if skeletal.source else ""
     return Motion(pose, fps_out, body, name, meta)
@@ -1413,7 +1417,12 @@ def retarget_error(skeletal: SkeletalMotion, motion: Motion) -> dict[str, Any]:
     The toe-base errors include the turn of :func:`calibrate_toe_targets` (a few cm where the
     source's standing toe base is far below its ankle, as in 02_01 and 05_06).
     """
-    table = find_table(skeletal.names, motion.meta.get("family", skeletal.meta.get("family")))
+    family = motion.meta.get("family", skeletal.meta.get("family"))
+    stored = motion.meta.get("landmark_sources")
+    if stored and family not in LANDMARK_TABLES:  # auto-mapped or hand-mapped: rebuild what was used
+        table = table_from_sources(stored, str(family))
+    else:
+        table = find_table(skeletal.names, family, skeletal.parents, skeletal.positions)
     start = float(motion.meta.get("source_start_time", 0.0))
     times = start + np.arange(len(motion)) / motion.fps
     lev = motion.meta.get("floor_level")
@@ -1426,7 +1435,10 @@ def retarget_error(skeletal: SkeletalMotion, motion: Motion) -> dict[str, Any]:
     return {
         "landmark_error_mean": float(np.nanmean(err)),
         "landmark_error_max": float(np.nanmax(err)),
-        "per_landmark": {JOINT_NAMES[j]: float(np.nanmean(err[:, k])) for k, j in enumerate(LANDMARK_JOINTS)},
+        "per_landmark": {
+            JOINT_NAMES[j]: float(np.nanmean(err[:, k])) if np.isfinite(err[:, k]).any() else float("nan")
+            for k, j in enumerate(LANDMARK_JOINTS)
+        },
         "foot_floor_distance": feet["mean"],
         "foot_floor": feet,
         "stance_ankle_height": ankle["mean"],
@@ -1506,13 +1518,15 @@ def retarget_file(
     up: str | None = None,
     fps_in: float | None = None,
     progress: bool = False,
+    landmark_map: LandmarkTable | str | Path | None = None,
 ) -> Motion:
     """Read a mocap file and retarget it: ``.bvh``, ``.asf`` (with ``amc``) or AMASS ``.npz``.
 
     path: the file; amc: the AMC motion for an ASF skeleton; out: write the Motion npz there;
     height: subject stature (m) instead of the estimate; fps_out: output rate; unit, up: BVH reader
     overrides; fps_in: source frame rate override (default: the file's, or the reader's
-    ``fps_suggested`` for files known to carry a wrong header, e.g. MocapNET's 25 fps CMU export).
+    ``fps_suggested`` for files known to carry a wrong header, e.g. MocapNET's 25 fps CMU export);
+    landmark_map: a table or a map file naming source joints by hand (see :func:`retarget`).
     -> Motion. Raises ValueError for an ``fps_out`` that is not finite and in (0, 1000], before
     reading the file; RetargetError for source positions that are not finite.
     """
@@ -1542,7 +1556,7 @@ def retarget_file(
             skeletal = read_asf_amc(asf, amc_path, fps=fps_in or 120.0)
         else:
             raise RetargetError(f"{path}: unknown mocap format {suffix!r} (expected .bvh, .asf + .amc or .npz)")
-        motion = retarget(skeletal, fps_out=fps_out, progress=progress, height=height)
+        motion = retarget(skeletal, fps_out=fps_out, progress=progress, height=height, landmark_map=landmark_map)
     if out is not None:
         motion.save(out)
     return motion

@@ -161,6 +161,28 @@ def test_an_interrupt_leaves_a_consistent_library(built, tmp_path, monkeypatch):
     assert resumed.cached == 1 and resumed.retargeted == 1
 
 
+def test_a_full_disk_leaves_a_consistent_library(built, tmp_path, monkeypatch):
+    import errno
+
+    root, _, _ = built
+    lib = tmp_path / "lib"
+    real = library_module.write_bytes_atomic
+    calls = []
+
+    def disk_full_after_one(path, data):
+        if calls:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        calls.append(path)
+        return real(path, data)
+
+    monkeypatch.setattr(library_module, "write_bytes_atomic", disk_full_after_one)
+    with pytest.raises(OSError, match="No space left"):
+        build_library([root], lib, executor=ExecutorConfig(workers=1), progress=False)
+    index = json.loads((lib / "index.json").read_text())
+    assert [c["file"] for c in index["clips"]] == [p.relative_to(lib).as_posix() for p in calls]
+    assert not list(lib.rglob("*.part"))
+
+
 def test_library_errors_name_the_file(tmp_path):
     with pytest.raises(LibraryError, match="no index.json"):
         MotionLibrary(tmp_path)

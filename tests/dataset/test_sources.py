@@ -8,7 +8,7 @@ from embodied_pose.dataset.sources import KNOWN_SOURCES, category_from_text, has
 def test_known_sources_name_subjects_and_hold_some_out():
     cmu = KNOWN_SOURCES["cmu"]
     assert cmu.subject_of("07_03") == "cmu07" and cmu.trial_of("07_03") == "cmu07_03"
-    assert cmu.split_of("cmu07") == "validation" and cmu.split_of("cmu03") == "test"
+    assert cmu.split_of("cmu07") == "train" and cmu.split_of("cmu03") == "test"
     assert cmu.split_of("cmu02") == "train"
     hdm = KNOWN_SOURCES["hdm05"]
     assert hdm.subject_of("HDM_bd_squat1Reps_001_120") == "hdm05_bd"
