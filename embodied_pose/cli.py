@@ -379,13 +379,17 @@ def dataset_build(mocap_dirs: tuple[str, ...], out_dir: str, fps_out: float, map
 @click.option("--shard-size", type=click.IntRange(min=1), default=64, show_default=True, help="Episodes per shard.")
 @click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True,
               help="Episode length in frames (clipped to the clip).")
+@click.option("--furniture", "furniture_paths", multiple=True, type=click.Path(exists=True),
+              help="Furniture scene files (MJCF or JSON; a folder: every .xml / .json in it) placed in the random "
+              "rooms beside the built-in kinds, e.g. ../shared/data/scenes/furniture_mujoco_mpc; repeatable.")
 @click.option("--weighting", type=click.Choice(["category", "duration", "clip"]), default="category",
               show_default=True, help="How clips are drawn: every motion category equally, by duration, or uniform.")
 @click.option("--workers", type=click.IntRange(min=1), help="Parallel tasks (default: cores or the cluster's CPUs).")
 @click.option("--ray-address", help="Run the tasks on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the job's figures as JSON.")
 def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: int, shard_size: int, frames: int,
-                     weighting: str, workers: int | None, ray_address: str | None, json_out: str | None) -> None:
+                     furniture_paths: tuple[str, ...], weighting: str, workers: int | None, ray_address: str | None,
+                     json_out: str | None) -> None:
     """Synthetic training episodes (the paper's appendix): augmented clips in random rooms, random cameras,
     corrupted 2D keypoints; written as shards a trainer streams."""
     from dataclasses import asdict, replace
@@ -393,11 +397,29 @@ def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: i
     from embodied_pose.dataset.episode_job import make_episode_shards
     from embodied_pose.dataset.episodes import EpisodeConfig
     from embodied_pose.dataset.library import MotionLibrary
+    from embodied_pose.dataset.rooms import furniture_json
+    from embodied_pose.scene import load_scene
 
-    config = replace(EpisodeConfig(), frames=frames)
-    report = make_episode_shards(MotionLibrary(library), split, count, out_dir, seed=seed, shard_size=shard_size,
-                                 config=config, weighting=weighting,
-                                 executor=_executor_config(workers, ray_address), echo=click.echo)
+    files = []
+    for given in furniture_paths:
+        path = Path(given)
+        found = sorted(f for f in path.iterdir() if f.suffix.lower() in (".xml", ".json")) if path.is_dir() else [path]
+        if not found:
+            raise click.ClickException(f"--furniture {given}: no .xml or .json scene files in it")
+        files += found
+    furniture = tuple(furniture_json(load_scene(f)) for f in files)
+    base = EpisodeConfig()
+    config = replace(base, frames=frames, room=replace(base.room, furniture=furniture))
+    if furniture:
+        click.echo(f"furniture files in the rooms: {', '.join(f.name for f in files)}")
+    try:
+        report = make_episode_shards(MotionLibrary(library), split, count, out_dir, seed=seed, shard_size=shard_size,
+                                     config=config, weighting=weighting,
+                                     executor=_executor_config(workers, ray_address), echo=click.echo)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: {out_dir} has no manifest.json, so readers see it as incomplete; run the same "
+                   "command again (the episodes are the same)", err=True)
+        sys.exit(130)
     click.echo(f"{report.episodes} episodes ({report.frames} frames) from {report.clips} {split} clips -> "
                f"{report.shards} shards in {out_dir}, {report.seconds:.1f} s ({report.load_seconds:.1f} s loading), "
                f"{report.generation_frames_per_second:.0f} frames/s on {report.workers} {report.backend} worker(s)")

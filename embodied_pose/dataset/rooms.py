@@ -21,7 +21,9 @@ its front along +x (a chair's seat faces +x, its back is at -x).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,7 +33,17 @@ from embodied_pose.body.skeleton import PARENTS
 from embodied_pose.motion.motion import Motion
 from embodied_pose.scene.primitives import Box, Cylinder, Primitive, Scene, yaw_matrix
 
-__all__ = ["FURNITURE", "Footprint", "Piece", "RoomConfig", "build_piece", "motion_footprint", "random_room"]
+__all__ = [
+    "FURNITURE",
+    "Footprint",
+    "Piece",
+    "RoomConfig",
+    "build_piece",
+    "furniture_json",
+    "motion_footprint",
+    "place_furniture",
+    "random_room",
+]
 
 
 @dataclass(frozen=True)
@@ -44,10 +56,13 @@ class RoomConfig:
     person's footprint beyond the body radius (m); spread: (min, max) distance of a piece from a
     random point of the person's path (m), so the furniture is where the person is; tries: random
     placements tried per piece before it is left out; extent: half-size of the square around the
-    origin where pieces go when there is no footprint (m).
+    origin where pieces go when there is no footprint (m); furniture: furniture read from files
+    (scene JSON texts, :func:`furniture_json`: e.g. the MuJoCo MPC chairs and tables), drawn like one
+    more kind each (``weights``, when given, has one entry per kind and then per file).
     """
 
     pieces: tuple[int, int] = (2, 6)
+    furniture: tuple[str, ...] = ()
     kinds: tuple[str, ...] = (
         "dining_chair", "armchair", "sofa", "table", "coffee_table", "stool", "bench", "bed", "box", "shelf",
     )
@@ -241,6 +256,58 @@ def build_piece(kind: str, rng: np.random.Generator, center: tuple[float, float]
     return _assemble(kind, parts, half, center, yaw, index)
 
 
+def furniture_json(scene: Scene) -> str:
+    """A furniture file's scene as the JSON text :class:`RoomConfig` keeps, moved so the centre of its floor
+    rectangle is the origin and its lowest point stands on the floor (the MuJoCo MPC stool is sunk 0.4 m).
+    Raises ValueError for a scene without primitives."""
+    import json
+
+    from embodied_pose.scene.io import scene_to_dict
+
+    if not scene.primitives:
+        raise ValueError(f"furniture {scene.name!r} has no primitives")
+    lo, hi = scene.bounds()
+    shift = np.array([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    moved = Scene(tuple(_moved(p, np.eye(3), shift) for p in scene.primitives), name=scene.name)
+    return json.dumps(scene_to_dict(moved), separators=(",", ":"), sort_keys=True)
+
+
+def _moved(prim: Primitive, R: np.ndarray, shift: np.ndarray) -> Primitive:
+    """A primitive turned by R (3, 3) about the origin, then moved by shift (3,)."""
+    from embodied_pose.scene.primitives import Capsule, Sphere, matrix_to_quat
+
+    if isinstance(prim, Capsule):
+        return Capsule(tuple(R @ np.asarray(prim.a) + shift), tuple(R @ np.asarray(prim.b) + shift), prim.radius,
+                       name=prim.name)
+    centre = tuple(float(v) for v in R @ np.asarray(prim.center) + shift)
+    if isinstance(prim, Sphere):
+        return Sphere(centre, prim.radius, name=prim.name)
+    quat = tuple(float(v) for v in matrix_to_quat(R @ prim.rotation()))
+    if isinstance(prim, Box):
+        return Box(centre, prim.half_size, quat=quat, name=prim.name)
+    return Cylinder(centre, radius=prim.radius, half_height=prim.half_height, quat=quat, name=prim.name)
+
+
+def place_furniture(text: str, center: tuple[float, float], yaw: float, index: int = 0) -> Piece:
+    """A furniture file's piece (:func:`furniture_json` text) with its floor centre at `center` (2,) m, turned
+    by `yaw`; primitive names ``"{name}{index}_{k}"``."""
+    import json
+
+    from embodied_pose.scene.io import scene_from_dict
+
+    scene = scene_from_dict(json.loads(text), "furniture")
+    lo, hi = scene.bounds()
+    R = yaw_matrix(yaw)
+    shift = np.array([center[0], center[1], 0.0])
+    name = re.sub(r"[^A-Za-z0-9_]+", "_", scene.name or "furniture")
+    prims = []
+    for k, prim in enumerate(scene.primitives):
+        moved = _moved(prim, R, shift)
+        prims.append(dataclasses.replace(moved, name=f"{name}{index}_{k}"))
+    half = (float(max(hi[0], -lo[0])), float(max(hi[1], -lo[1])))
+    return Piece(name, tuple(prims), (float(center[0]), float(center[1])), half, float(yaw))
+
+
 def _rect_corners(center: tuple[float, float], half: tuple[float, float], yaw: float) -> np.ndarray:
     """Corners of an oriented rectangle. -> (4, 2)"""
     c, s = math.cos(yaw), math.sin(yaw)
@@ -285,18 +352,25 @@ def random_room(rng: np.random.Generator, config: RoomConfig | None = None,
     unknown = [k for k in kinds if k not in FURNITURE]
     if unknown:
         raise ValueError(f"unknown furniture kind(s) {', '.join(map(repr, unknown))}; known: {', '.join(FURNITURE)}")
-    if not kinds:
+    choices: list[str | int] = [*kinds, *range(len(cfg.furniture))]  # a kind's name, or a furniture file's index
+    if not choices:
         return Scene((), name=name)
     p = None
     if cfg.weights is not None:
         w = np.asarray(cfg.weights, dtype=float)
+        if w.shape != (len(choices),):
+            raise ValueError(f"RoomConfig.weights needs {len(choices)} entries (kinds, then furniture files)")
         p = w / w.sum()
+    files = [place_furniture(text, (0.0, 0.0), 0.0) for text in cfg.furniture]  # their floor rectangles
     count = int(rng.integers(cfg.pieces[0], cfg.pieces[1] + 1))
     placed: list[Piece] = []
     for k in range(count):
-        kind = kinds[int(rng.choice(len(kinds), p=p))]
+        kind = choices[int(rng.choice(len(choices), p=p))]
         for _ in range(cfg.tries):
-            parts, half = FURNITURE[kind](rng)
+            if isinstance(kind, int):
+                parts, half = (), files[kind].half
+            else:
+                parts, half = FURNITURE[kind](rng)
             yaw = float(rng.uniform(-math.pi, math.pi))
             if keep_out is not None and len(keep_out.points):
                 # the piece's near side (not its centre) about `spread` from a point of the path
@@ -306,11 +380,14 @@ def random_room(rng: np.random.Generator, config: RoomConfig | None = None,
                 centre = anchor + dist * np.array([math.cos(angle), math.sin(angle)])
             else:
                 centre = rng.uniform(-cfg.extent, cfg.extent, size=2)
-            rect = Piece(kind, (), (float(centre[0]), float(centre[1])), (float(half[0]), float(half[1])), yaw)
+            rect = Piece(str(kind), (), (float(centre[0]), float(centre[1])), (float(half[0]), float(half[1])), yaw)
             if keep_out is not None and _clearance(rect, keep_out) < cfg.clearance:
                 continue
             if all(_rects_apart(rect, other, cfg.gap) for other in placed):
-                placed.append(_assemble(kind, parts, half, rect.center, yaw, k))
+                if isinstance(kind, int):
+                    placed.append(place_furniture(cfg.furniture[kind], rect.center, yaw, k))
+                else:
+                    placed.append(_assemble(kind, parts, half, rect.center, yaw, k))
                 break
     prims = tuple(prim for piece in placed for prim in piece.primitives)
     return Scene(prims, name=name)

@@ -120,3 +120,38 @@ def test_without_footprint_pieces_lie_in_the_extent():
     scene = random_room(np.random.default_rng(2), RoomConfig(extent=2.0, pieces=(4, 4)))
     lo, hi = scene.bounds()
     assert np.all(lo[:2] > -4.0) and np.all(hi[:2] < 4.0)
+
+
+def _stool_file() -> Scene:
+    """A furniture file as MuJoCo MPC writes them: off the origin, its cylinder half sunk into the floor."""
+    return Scene((Cylinder((0.4, -0.3, 0.0), radius=0.2, half_height=0.3, name="seat"),
+                  Box((0.4, -0.3, 0.35), (0.25, 0.1, 0.05), name="rail")), name="stool file")
+
+
+def test_furniture_files_are_centred_stood_on_the_floor_and_placed_turned():
+    from embodied_pose.dataset.rooms import furniture_json, place_furniture
+
+    text = furniture_json(_stool_file())
+    piece = place_furniture(text, (2.0, 1.0), np.pi / 2, index=3)
+    assert [p.name for p in piece.primitives] == ["stool_file3_0", "stool_file3_1"]
+    seat, rail = piece.primitives
+    np.testing.assert_allclose(seat.center, [2.0, 1.0, 0.3], atol=1e-12)  # lifted by the 0.3 m it was sunk
+    lo, hi = rail.aabb()
+    np.testing.assert_allclose([hi[0] - lo[0], hi[1] - lo[1]], [0.2, 0.5], atol=1e-9)  # turned by 90 deg
+    assert piece.half == pytest.approx((0.25, 0.2))
+    with pytest.raises(ValueError, match="no primitives"):
+        furniture_json(Scene((), name="empty"))
+
+
+def test_rooms_of_furniture_files_keep_off_the_path():
+    from embodied_pose.dataset.rooms import furniture_json
+
+    walk = _walk()
+    fp = motion_footprint(walk)
+    cfg = RoomConfig(kinds=(), furniture=(furniture_json(_stool_file()),), pieces=(4, 4))
+    scene = random_room(np.random.default_rng(2), cfg, keep_out=fp)
+    assert len(scene.primitives) >= 4 and all(p.name.startswith("stool_file") for p in scene.primitives)
+    joints = walk.joints()
+    assert scene_sdf_without_floor(scene, joints.reshape(-1, 3)).min() > 0.0
+    with pytest.raises(ValueError, match="needs 1 entries"):
+        random_room(np.random.default_rng(0), RoomConfig(kinds=(), furniture=cfg.furniture, weights=(1.0, 2.0)))
