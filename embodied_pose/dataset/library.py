@@ -433,7 +433,7 @@ def build_library(
         index = {
             "format": LIBRARY_FORMAT, "version": LIBRARY_VERSION, "settings": asdict(settings),
             "retarget_code": RETARGET_CODE_VERSION,
-            "sources": {n: {"licence": i.licence, "use": i.use, "folder": str(next(
+            "sources": {n: {"licence": i.licence, "use": i.use, "subject_bodies": i.subject_bodies, "folder": str(next(
                 c.folder for c in clips_found if c.source == n))} for n, i in sorted(infos.items())},
             "splits": {k: v for k, v in sorted(splits.items()) if k in recorded},
             "clips": ordered,
@@ -535,10 +535,16 @@ class MotionLibrary:
             raise LibraryError(f"{exc} (re-run `embodied-pose dataset build` to redo it)") from None
         return Motion(motion.pose, motion.fps, motion.body, entry["id"], {"entry": entry})
 
-    def bodies(self, split: str | None = "train") -> list[Body]:
-        """The fitted bodies of a split's clips (height, mass, segment scales): the span augmentation samples."""
+    def bodies(self, split: str | None = "train", *, subject_bodies_only: bool = True) -> list[Body]:
+        """The fitted bodies of a split's clips (height, mass, segment scales): the span augmentation samples.
+
+        subject_bodies_only: only sources whose rigs carry the captured person's proportions (not clips
+        retargeted upstream onto one character or a generic rig: ``SourceInfo.subject_bodies``)."""
+        sources = self.index.get("sources", {})
         out = []
         for c in self.clips(split):
+            if subject_bodies_only and not sources.get(c["source"], {}).get("subject_bodies", True):
+                continue
             scale = np.asarray(c["segment_scale"]) if c.get("segment_scale") is not None else None
             out.append(Body(float(c["height"]), float(c["mass"]), segment_scale=scale))
         return out

@@ -92,6 +92,8 @@ class SourceInfo:
         prefer: rank of this source's copy of a duplicated trial (lower wins: the original capture first).
         category: file stem -> the category to use when the names and descriptions name none (None: 'other').
         hashed: subjects not in ``splits`` get :func:`hashed_split` (a user's source) instead of 'train'.
+        subject_bodies: the rig's proportions are the captured person's own (False for clips retargeted
+            upstream onto one character, or a generic rig), so its fitted bodies bound the body augmentation.
     """
 
     name: str
@@ -102,6 +104,7 @@ class SourceInfo:
     splits: dict[str, str] = field(default_factory=dict)
     prefer: int = 5
     hashed: bool = False
+    subject_bodies: bool = True
     category: Callable[[str], str | None] | None = None
 
     def subject_of(self, stem: str) -> str:
@@ -148,7 +151,7 @@ KNOWN_SOURCES: dict[str, SourceInfo] = {
         SourceInfo("cmu_amc", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=0,
                    category=_cmu_category),
         SourceInfo("cmu_iclone", _CMU_TERMS, subject=_cmu_subject, trial=_cmu_trial, splits=_CMU_SPLITS, prefer=2,
-                   category=_cmu_category),
+                   category=_cmu_category, subject_bodies=False),  # one iClone character (1.78 m) for all,
         SourceInfo(
             "hdm05",
             "HDM05, Creative Commons Attribution-ShareAlike 3.0. Acknowledge: \"The data used in this project was "
@@ -161,6 +164,7 @@ KNOWN_SOURCES: dict[str, SourceInfo] = {
             "ReActIdle, MIT licence; cite Atxa Landa et al., \"Evaluating Idle Animation Believability: a User "
             "Perspective\", arXiv 2509.05023",
             subject=_reactidle_subject, splits=_REACTIDLE_SPLITS,
+            subject_bodies=False,  # a generic Rigify rig: hips 1.4-1.6x and feet 1.4-1.7x our proportions
         ),
         SourceInfo(
             "sfu_accad",

@@ -94,6 +94,8 @@ def test_clip_npz_carries_joints_and_loads_as_a_motion(built):
     np.testing.assert_allclose(joints, joint_positions(motion.body, motion.pose), atol=1e-12)
     assert stored["key"] == entry["key"] and motion.meta["entry"]["id"] == "mine/alice_walk"
     assert len(library.bodies("train")) == 2 and library.clips("validation") == []
+    library.index["sources"]["mine"]["subject_bodies"] = False  # as for a generic rig
+    assert len(library.bodies("train")) == 1 and len(library.bodies("train", subject_bodies_only=False)) == 2
     with pytest.raises(LibraryError, match="unknown split"):
         library.clips("holdout")
 

@@ -17,6 +17,11 @@ def test_known_sources_name_subjects_and_hold_some_out():
     assert KNOWN_SOURCES["reactidle"].subject_of("002_genuine") == KNOWN_SOURCES["reactidle"].subject_of("002_acted")
 
 
+def test_only_rigs_with_the_subjects_proportions_bound_the_body_augmentation():
+    assert KNOWN_SOURCES["cmu_amc"].subject_bodies and KNOWN_SOURCES["hdm05"].subject_bodies
+    assert not KNOWN_SOURCES["cmu_iclone"].subject_bodies and not KNOWN_SOURCES["reactidle"].subject_bodies
+
+
 def test_validation_only_source_never_trains():
     sfu = KNOWN_SOURCES["sfu_accad"]
     assert sfu.use == "validation"
