@@ -72,6 +72,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 
+from embodied_pose.atomic_io import write_text_atomic
 from embodied_pose.body.rotations import axis_angle_to_matrix, matrix_to_axis_angle
 
 FloatArray = NDArray[np.float64]
@@ -951,7 +952,7 @@ def save_camera(camera: Camera, path: str | Path, *, name: str | None = None) ->
         text = _yaml_text(camera)
     else:
         raise CameraError(f"{path}: unknown camera file suffix {path.suffix!r} (use .json, .toml, .yml, .yaml)")
-    path.write_text(text, encoding="utf-8")
+    write_text_atomic(path, text)
 
 
 def save_cameras(cameras: Mapping[str, Camera], path: str | Path) -> None:
@@ -970,4 +971,4 @@ def save_cameras(cameras: Mapping[str, Camera], path: str | Path) -> None:
         text = _toml_text(cameras)
     else:
         raise CameraError(f"{path}: several cameras can be saved to .json or .toml, not {path.suffix!r}")
-    path.write_text(text, encoding="utf-8")
+    write_text_atomic(path, text)

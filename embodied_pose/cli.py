@@ -384,12 +384,14 @@ def dataset_build(mocap_dirs: tuple[str, ...], out_dir: str, fps_out: float, map
               "rooms beside the built-in kinds, e.g. ../shared/data/scenes/furniture_mujoco_mpc; repeatable.")
 @click.option("--weighting", type=click.Choice(["category", "duration", "clip"]), default="category",
               show_default=True, help="How clips are drawn: every motion category equally, by duration, or uniform.")
+@click.option("--preview/--no-preview", default=True, show_default=True,
+              help="Also draw the first 4 episodes into DIR/preview.png (needs matplotlib, the [video] extra).")
 @click.option("--workers", type=click.IntRange(min=1), help="Parallel tasks (default: cores or the cluster's CPUs).")
 @click.option("--ray-address", help="Run the tasks on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the job's figures as JSON.")
 def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: int, shard_size: int, frames: int,
-                     furniture_paths: tuple[str, ...], weighting: str, workers: int | None, ray_address: str | None,
-                     json_out: str | None) -> None:
+                     furniture_paths: tuple[str, ...], weighting: str, preview: bool, workers: int | None,
+                     ray_address: str | None, json_out: str | None) -> None:
     """Synthetic training episodes (the paper's appendix): augmented clips in random rooms, random cameras,
     corrupted 2D keypoints; written as shards a trainer streams."""
     from dataclasses import asdict, replace
@@ -423,6 +425,19 @@ def dataset_episodes(library: str, split: str, count: int, out_dir: str, seed: i
     click.echo(f"{report.episodes} episodes ({report.frames} frames) from {report.clips} {split} clips -> "
                f"{report.shards} shards in {out_dir}, {report.seconds:.1f} s ({report.load_seconds:.1f} s loading), "
                f"{report.generation_frames_per_second:.0f} frames/s on {report.workers} {report.backend} worker(s)")
+    if preview:
+        import importlib.util
+
+        if importlib.util.find_spec("matplotlib") is None:
+            click.echo("no preview.png: matplotlib is not installed (pip install 'embodied-pose[video]')")
+        else:
+            from itertools import islice
+
+            from embodied_pose.dataset.episodes import iter_episodes
+            from embodied_pose.render.episode_preview import write_episode_preview
+
+            shown = write_episode_preview(list(islice(iter_episodes(out_dir), 4)), Path(out_dir) / "preview.png")
+            click.echo(f"the first episodes drawn: {shown}")
     _write_json(json_out, {**asdict(report), "frames_per_second": report.frames_per_second,
                            "generation_frames_per_second": report.generation_frames_per_second})
 

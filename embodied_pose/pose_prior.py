@@ -52,8 +52,11 @@ class PosePrior:
 
     def save(self, path: str | Path) -> None:
         """Write the prior npz (fields in the module docstring)."""
-        np.savez_compressed(path, mean=self.mean, precision=self.precision, shrinkage=self.shrinkage,
-                            frames=self.frames, clips=",".join(self.clips), format=PRIOR_FORMAT)
+        from embodied_pose.atomic_io import write_npz_atomic
+
+        write_npz_atomic(path, {"mean": self.mean, "precision": self.precision, "shrinkage": np.array(self.shrinkage),
+                                "frames": np.array(self.frames), "clips": np.array(",".join(self.clips)),
+                                "format": np.array(PRIOR_FORMAT)})
 
 
 def fit_pose_prior(poses: np.ndarray, *, shrinkage: float = 0.01, clips: tuple[str, ...] = ()) -> PosePrior:

@@ -86,8 +86,9 @@ class SequenceResult:
             fields["segment_scale"] = self.body.segment_scale
         if self.body.joint_offsets is not None:
             fields["joint_offsets"] = self.body.joint_offsets
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(Path(path), **fields)
+        from embodied_pose.atomic_io import write_npz_atomic
+
+        write_npz_atomic(path, fields)  # whole or not at all: an interrupt never leaves half a result
 
 
 def load_result(path: str | Path) -> SequenceResult:

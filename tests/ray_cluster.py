@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -26,20 +28,38 @@ def _ray_cli() -> str:
     return str(exe) if exe.exists() else (shutil.which("ray") or "ray")
 
 
+def _wait_for_port(port: int, proc: subprocess.Popen, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"ray start exited with {proc.returncode} before the head came up")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise RuntimeError(f"the Ray head did not listen on 127.0.0.1:{port} within {timeout:.0f} s")
+
+
 @contextmanager
 def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
-    """Start a Ray head bound to 127.0.0.1 and yield its address 'HOST:PORT'; stop it afterwards."""
+    """Start a Ray head bound to 127.0.0.1 and yield its address 'HOST:PORT'; stop it afterwards.
+
+    `ray start --block` runs in its own process group, which is ended at the close: only this head's
+    processes stop (`ray stop` would stop every Ray cluster on the machine)."""
     port = _free_port()
     # the workers import the tests' task modules (tests/parallel_tasks.py) by name
     tests_dir = str(Path(__file__).parent)
     env = {**os.environ, **LOOPBACK_ENV,
            "PYTHONPATH": os.pathsep.join(p for p in (tests_dir, os.environ.get("PYTHONPATH", "")) if p)}
-    cmd = [_ray_cli(), "start", "--head", f"--port={port}", "--node-ip-address=127.0.0.1", f"--num-cpus={num_cpus}",
-           "--include-dashboard=false", "--disable-usage-stats", "--object-store-memory=200000000"]
-    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    cmd = [_ray_cli(), "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1",
+           f"--num-cpus={num_cpus}", "--include-dashboard=false", "--disable-usage-stats",
+           "--object-store-memory=200000000"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
     saved = {k: os.environ.get(k) for k in LOOPBACK_ENV}
-    os.environ.update(LOOPBACK_ENV)
     try:
+        _wait_for_port(port, proc, 120.0)
+        os.environ.update(LOOPBACK_ENV)
         yield f"127.0.0.1:{port}"
     finally:
         for k, v in saved.items():
@@ -47,5 +67,13 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-        subprocess.run([_ray_cli(), "stop", "--force"], env=env, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL, timeout=120, check=False)
+        for sig, wait_s in ((signal.SIGTERM, 30), (signal.SIGKILL, 10)):
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                proc.wait(timeout=wait_s)
+                break
+            except subprocess.TimeoutExpired:
+                continue

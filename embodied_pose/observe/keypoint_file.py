@@ -84,12 +84,12 @@ def _json_number(value: float) -> float | None:
 
 def save_keypoints(seq: KeypointSequence, path: str | Path) -> None:
     """Write a keypoint sequence as JSON (.json) or npz (.npz); see the module docstring."""
+    from embodied_pose.atomic_io import write_npz_atomic, write_text_atomic
+
     path = Path(path)
     if path.suffix == ".npz":
-        np.savez_compressed(
-            path, keypoints=seq.keypoints, format=np.array(seq.format), fps=np.array(seq.fps),
-            width=np.array(seq.width), height=np.array(seq.height),
-        )
+        write_npz_atomic(path, {"keypoints": seq.keypoints, "format": np.array(seq.format), "fps": np.array(seq.fps),
+                                "width": np.array(seq.width), "height": np.array(seq.height)})
         return
     frames = []
     for frame in seq.keypoints:
@@ -100,7 +100,7 @@ def save_keypoints(seq: KeypointSequence, path: str | Path) -> None:
     doc = {"format": seq.format, "fps": seq.fps, "width": seq.width, "height": seq.height, "keypoints": frames}
     if seq.meta:
         doc["meta"] = seq.meta
-    path.write_text(json.dumps(doc, allow_nan=False))
+    write_text_atomic(path, json.dumps(doc, allow_nan=False))
 
 
 def _frame_array(frame: object, t: int, n: int, src: str) -> np.ndarray | None:

@@ -169,5 +169,7 @@ def write_report(
         parts += ["<h2>Plots</h2>", _plots(plot_files, out_dir)]
     parts += [f"<footer>embodied-pose {_escape(__version__)}</footer>", "</body>", "</html>", ""]
     path = out_dir / REPORT_FILE
-    path.write_text("\n".join(parts), encoding="utf-8")
+    from embodied_pose.atomic_io import write_text_atomic
+
+    write_text_atomic(path, "\n".join(parts))
     return path

@@ -236,7 +236,9 @@ def save_scene(scene: Scene, path: str | os.PathLike[str]) -> None:
     if p.suffix.lower() == ".xml":
         raise SceneError(f"{p}: save_scene writes JSON; use a .json name (MJCF comes from assemble_model_xml)")
     text = json.dumps(scene_to_dict(scene), indent=2)
-    p.write_text(text + "\n", encoding="utf-8")
+    from embodied_pose.atomic_io import write_text_atomic
+
+    write_text_atomic(p, text + "\n")
 
 
 def _load_json(path: Path) -> Scene:

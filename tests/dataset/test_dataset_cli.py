@@ -44,7 +44,7 @@ def test_build_episodes_and_info(tmp_path):
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "e.json").read_text())["shards"] == 3
     assert sorted(p.name for p in (tmp_path / "eps").iterdir()) == [
-        "manifest.json", "shard_00000.npz", "shard_00001.npz", "shard_00002.npz"]
+        "manifest.json", "preview.png", "shard_00000.npz", "shard_00001.npz", "shard_00002.npz"]
     res = runner.invoke(main, ["dataset", "info", str(lib)])
     assert res.exit_code == 0 and "unknown: supplied by the user" in res.output
     res = runner.invoke(main, ["dataset", "build", "--mocap", str(tmp_path / "eps"), "--out", str(lib)])
