@@ -71,6 +71,39 @@ def _is_loopback(address: str) -> bool:
     return host in ("localhost", "::1") or host.startswith("127.")
 
 
+def _resolved_address(address: str) -> str | None:
+    """HOST:PORT of a Ray address ('auto': the cluster Ray's own files or RAY_ADDRESS name), None if unknown."""
+    if address != "auto":
+        return address
+    try:  # Ray's own lookup of 'auto' (not public API: without it the probe is skipped)
+        from ray._private.services import canonicalize_bootstrap_address
+
+        return canonicalize_bootstrap_address(address)
+    except Exception:
+        return None
+
+
+def _check_cluster_answers(address: str, timeout: float = 5.0) -> None:
+    """ValueError in one line unless something listens at the Ray address (ray.init retries a dead or wrong
+    address for minutes, and 'auto' may name a cluster that has stopped)."""
+    import socket
+
+    resolved = _resolved_address(address)
+    if resolved is None:
+        if address == "auto":
+            raise ValueError("--ray-address auto: no running Ray cluster found on this machine "
+                             "(start one with `ray start --head`, or pass HOST:PORT)")
+        return
+    host, _, port = resolved.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except (OSError, ValueError):
+        shown = f"{address} ({resolved})" if resolved != address else address
+        raise ValueError(f"--ray-address {shown}: no Ray cluster answers there (start one with "
+                         "`ray start --head --port PORT`, or check the address)") from None
+
+
 # the shared object of a local worker process (set once by the pool's initializer; one per process)
 _WORKER_SHARED: dict[str, Any] = {}
 
@@ -140,6 +173,7 @@ class ParallelExecutor:
                     "--ray-address needs Ray: pip install 'embodied-pose[scale]'"
                 ) from None
             if not ray.is_initialized():
+                _check_cluster_answers(self.config.ray_address or "")
                 ray.init(address=self.config.ray_address, log_to_driver=False,
                          runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)})
                 self._owns_ray = True

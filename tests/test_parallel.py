@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -51,6 +52,14 @@ def test_no_items_no_work():
 def test_workers_must_be_positive():
     with pytest.raises(ValueError, match="at least 1"):
         ExecutorConfig(workers=0)
+
+
+def test_a_ray_address_where_no_cluster_answers_is_one_clear_error():
+    if importlib.util.find_spec("ray") is None:
+        pytest.skip("Ray is not installed (the [scale] extra)")
+    with pytest.raises(ValueError, match=r"--ray-address 127.0.0.1:1: no Ray cluster answers there"):
+        with ParallelExecutor(ExecutorConfig(ray_address="127.0.0.1:1")):
+            pass
 
 
 def test_ray_head_on_loopback_runs_the_same_tasks(ray_address):

@@ -122,15 +122,15 @@ def make_episode_shards(
     (out / "manifest.json").unlink(missing_ok=True)  # the folder reads as incomplete until the end
     results: dict[int, dict[str, Any]] = {}
     bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=count, unit="episode", desc=f"episodes ({split})", dynamic_ncols=True)
     executor = executor or ExecutorConfig()
     frames = 0
     load_seconds = None
     with ParallelExecutor(executor) as ex:
         workers = min(ex.workers, len(items))
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=count, unit="episode", desc=f"episodes ({split})", dynamic_ncols=True)
         for i, result in ex.map_unordered(_shard_task, items, shared=shared):
             if load_seconds is None:  # the first shard's own time is counted as generation
                 load_seconds = max(0.0, time.perf_counter() - t0 - result["seconds"])

@@ -444,15 +444,15 @@ def build_library(
         return index
 
     bar = None
-    if progress and jobs:
-        from tqdm import tqdm
-
-        total_frames = sum(len(j["data"]) for j in jobs)
-        bar = tqdm(total=total_frames, unit="B", unit_scale=True, desc="retarget", dynamic_ncols=True)
     last_write = time.perf_counter()
     try:
-        with ParallelExecutor(executor) as ex:
+        with ParallelExecutor(executor) as ex:  # connects first: a wrong --ray-address fails before the bar
             report.workers = min(ex.workers, max(1, len(jobs)))
+            if progress and jobs:
+                from tqdm import tqdm
+
+                bar = tqdm(total=sum(len(j["data"]) for j in jobs), unit="B", unit_scale=True,
+                           desc="retarget (input bytes)", dynamic_ncols=True)
             for i, result in ex.map_unordered(retarget_task, jobs, shared=settings):
                 job = jobs[i]
                 e = job["entry"]
