@@ -24,6 +24,9 @@ from typing import Any
 
 __all__ = ["ExecutorConfig", "ParallelExecutor", "TaskFailure", "SINGLE_THREAD_ENV"]
 
+#: Seconds between checks that a Ray cluster still answers while its tasks run (ray.wait has no such check).
+LIVENESS_CHECK_S = 30.0
+
 #: Environment of every worker process: one thread per BLAS / OpenMP library.
 SINGLE_THREAD_ENV: dict[str, str] = {
     "OMP_NUM_THREADS": "1",
@@ -83,25 +86,32 @@ def _resolved_address(address: str) -> str | None:
         return None
 
 
-def _check_cluster_answers(address: str, timeout: float = 5.0) -> None:
-    """ValueError in one line unless something listens at the Ray address (ray.init retries a dead or wrong
-    address for minutes, and 'auto' may name a cluster that has stopped)."""
+def _answers(resolved: str, timeout: float) -> bool:
+    """Whether a TCP connection to HOST:PORT opens within ``timeout`` seconds."""
     import socket
 
+    host, _, port = resolved.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return True
+    except (OSError, ValueError):
+        return False
+
+
+def _check_cluster_answers(address: str, timeout: float = 5.0) -> str | None:
+    """ValueError in one line unless something listens at the Ray address (ray.init retries a dead or wrong
+    address for minutes, and 'auto' may name a cluster that has stopped). -> the HOST:PORT probed, or None"""
     resolved = _resolved_address(address)
     if resolved is None:
         if address == "auto":
             raise ValueError("--ray-address auto: no running Ray cluster found on this machine "
                              "(start one with `ray start --head`, or pass HOST:PORT)")
-        return
-    host, _, port = resolved.rpartition(":")
-    try:
-        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
-            pass
-    except (OSError, ValueError):
+        return None
+    if not _answers(resolved, timeout):
         shown = f"{address} ({resolved})" if resolved != address else address
         raise ValueError(f"--ray-address {shown}: no Ray cluster answers there (start one with "
-                         "`ray start --head --port PORT`, or check the address)") from None
+                         "`ray start --head --port PORT`, or check the address)")
+    return resolved
 
 
 # the shared object of a local worker process (set once by the pool's initializer; one per process)
@@ -151,6 +161,7 @@ class ParallelExecutor:
         self.config = config or ExecutorConfig()
         self._ray: Any = None
         self._owns_ray = False
+        self._head: str | None = None  # the cluster's HOST:PORT, probed while waiting on its tasks
 
     @property
     def workers(self) -> int:
@@ -173,7 +184,7 @@ class ParallelExecutor:
                     "--ray-address needs Ray: pip install 'embodied-pose[scale]'"
                 ) from None
             if not ray.is_initialized():
-                _check_cluster_answers(self.config.ray_address or "")
+                self._head = _check_cluster_answers(self.config.ray_address or "")
                 ray.init(address=self.config.ray_address, log_to_driver=False,
                          runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)})
                 self._owns_ray = True
@@ -263,7 +274,10 @@ class ParallelExecutor:
                 while next_item < len(items) and len(pending) < workers:
                     pending[remote.remote(fn, shared_ref, items[next_item])] = next_item
                     next_item += 1
-                done, _ = ray.wait(list(pending), num_returns=1)
+                done, _ = ray.wait(list(pending), num_returns=1, timeout=LIVENESS_CHECK_S)
+                if not done and self._head is not None and not _answers(self._head, 5.0):
+                    raise ConnectionError(f"the Ray cluster at {self._head} stopped answering with "
+                                          f"{len(pending) + len(items) - next_item} tasks left")
                 for ref in done:
                     index = pending.pop(ref)
                     try:

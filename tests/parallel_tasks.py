@@ -17,3 +17,11 @@ def dies_on_13(shared: dict, item: int) -> int:
     if item == 13:
         os._exit(3)
     return item + 1
+
+
+def sleeps(shared: dict, item: float) -> float:
+    """Sleeps ``item`` seconds (a long task for a cluster to die under)."""
+    import time
+
+    time.sleep(item)
+    return item

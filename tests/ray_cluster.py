@@ -28,6 +28,30 @@ def _ray_cli() -> str:
     return str(exe) if exe.exists() else (shutil.which("ray") or "ray")
 
 
+#: the `ray start --block` process of each running head, by address (stop_head ends one early)
+_HEADS: dict[str, subprocess.Popen] = {}
+
+
+def _end_group(proc: subprocess.Popen) -> None:
+    for sig, wait_s in ((signal.SIGTERM, 3), (signal.SIGKILL, 10)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait_s)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def stop_head(address: str) -> None:
+    """End a head of local_ray_head before its block closes (as a cluster that dies under a run)."""
+    proc = _HEADS.pop(address, None)
+    if proc is not None:
+        _end_group(proc)
+
+
 def _wait_for_port(port: int, proc: subprocess.Popen, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -60,6 +84,7 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
     try:
         _wait_for_port(port, proc, 120.0)
         os.environ.update(LOOPBACK_ENV)
+        _HEADS[f"127.0.0.1:{port}"] = proc
         yield f"127.0.0.1:{port}"
     finally:
         for k, v in saved.items():
@@ -67,13 +92,5 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-        for sig, wait_s in ((signal.SIGTERM, 30), (signal.SIGKILL, 10)):
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                proc.wait(timeout=wait_s)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+        _HEADS.pop(f"127.0.0.1:{port}", None)
+        _end_group(proc)

@@ -11,7 +11,7 @@ import pytest
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 
 sys.path.insert(0, str(Path(__file__).parent))
-from parallel_tasks import dies_on_13, scaled  # noqa: E402
+from parallel_tasks import dies_on_13, scaled, sleeps  # noqa: E402
 
 
 def _run(config: ExecutorConfig, items: list[int]) -> dict[int, object]:
@@ -66,3 +66,20 @@ def test_ray_head_on_loopback_runs_the_same_tasks(ray_address):
     out = _run(ExecutorConfig(workers=2, ray_address=ray_address), [4, -1, 7])
     assert out[0] == (12, 1) and out[2] == (21, 1)
     assert isinstance(out[1], TaskFailure) and "negative item -1" in out[1].line()
+
+
+def test_a_ray_cluster_that_dies_under_a_run_is_reported_not_waited_for(monkeypatch):
+    if importlib.util.find_spec("ray") is None:
+        pytest.skip("Ray is not installed (the [scale] extra)")
+    import threading
+
+    from ray_cluster import local_ray_head, stop_head
+
+    from embodied_pose import parallel
+
+    monkeypatch.setattr(parallel, "LIVENESS_CHECK_S", 1.0)
+    with local_ray_head() as address:
+        with ParallelExecutor(ExecutorConfig(workers=2, ray_address=address)) as ex:
+            threading.Timer(4.0, stop_head, args=(address,)).start()
+            with pytest.raises(ConnectionError, match=f"the Ray cluster at {address} stopped answering"):
+                list(ex.map_unordered(sleeps, [120.0, 120.0, 120.0]))
