@@ -16,6 +16,7 @@ import multiprocessing
 import os
 import signal
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -121,6 +122,15 @@ _WORKER_SHARED: dict[str, Any] = {}
 def _init_local_worker(shared: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the driver's to handle
     _WORKER_SHARED["shared"] = shared
+
+
+def _result_of(future: Future) -> Any:
+    """A finished local task's result, or a TaskFailure for what went wrong outside the task (e.g. a result
+    that could not be pickled back)."""
+    exc = future.exception()
+    if exc is None:
+        return future.result()
+    return TaskFailure(type(exc).__name__, str(exc), "".join(traceback.format_exception(exc)))
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -232,32 +242,48 @@ class ParallelExecutor:
         return pool
 
     def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
-        """A worker that dies (out of memory, a crash) fails the tasks in flight; a fresh pool runs the rest.
+        """A worker that dies (out of memory, a crash) breaks the pool: the tasks it took with it run once more
+        in a fresh pool, and fail (WorkerDied) when it breaks under them again; finished results are kept.
         On an interrupt the workers are stopped at once (they ignore SIGINT: the driver decides)."""
         workers = min(self.workers, len(items))
         pool = self._start_pool(workers, shared)
+        queue = deque(range(len(items)))
+        deaths = [0] * len(items)
         pending: dict[Future, int] = {}
-        next_item = 0
         try:
-            while next_item < len(items) or pending:
-                while next_item < len(items) and len(pending) < workers:
-                    pending[pool.submit(_run_local_task, fn, items[next_item])] = next_item
-                    next_item += 1
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            while queue or pending:
                 broken = False
-                for future in done:
-                    index = pending.pop(future)
+                while queue and len(pending) < workers:
+                    index = queue.popleft()
                     try:
-                        result = future.result()
-                    except BrokenProcessPool as exc:
+                        pending[pool.submit(_run_local_task, fn, items[index])] = index
+                    except BrokenProcessPool:  # it broke since the last wait
+                        queue.appendleft(index)
                         broken = True
-                        result = TaskFailure("WorkerDied", f"the worker process died ({exc})", traceback.format_exc())
-                    yield index, result
+                        break
+                if pending and not broken:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        if isinstance(future.exception(), BrokenProcessPool):
+                            broken = True
+                            continue
+                        yield pending.pop(future), _result_of(future)
                 if broken:
-                    for index in list(pending.values()):
-                        yield index, TaskFailure("WorkerDied", "a worker process died while this task ran", "")
+                    lost = []
+                    for future, index in list(pending.items()):
+                        if future.done() and not isinstance(future.exception(), BrokenProcessPool):
+                            yield index, _result_of(future)
+                        else:
+                            lost.append(index)
                     pending.clear()
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    for index in reversed(lost):
+                        deaths[index] += 1
+                        if deaths[index] >= 2:
+                            yield index, TaskFailure("WorkerDied", "a worker process died while this task ran "
+                                                     "(twice: out of memory, or a crash in native code)", "")
+                        else:
+                            queue.appendleft(index)
+                    _stop_pool(pool)
                     pool = self._start_pool(workers, shared)
         finally:
             _stop_pool(pool)
@@ -287,4 +313,7 @@ class ParallelExecutor:
                     yield index, result
         finally:
             for ref in pending:
-                ray.cancel(ref, force=True)
+                try:
+                    ray.cancel(ref, force=True)
+                except Exception:  # a cluster that stopped answering cannot cancel
+                    break

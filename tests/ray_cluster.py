@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -75,9 +76,12 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
     tests_dir = str(Path(__file__).parent)
     env = {**os.environ, **LOOPBACK_ENV,
            "PYTHONPATH": os.pathsep.join(p for p in (tests_dir, os.environ.get("PYTHONPATH", "")) if p)}
+    # its own temp folder: the machine's /tmp/ray/ray_current_cluster (what `--ray-address auto` reads) is
+    # left alone, and nothing of this head outlives it
+    temp_dir = tempfile.mkdtemp(prefix="ray")
     cmd = [_ray_cli(), "start", "--head", "--block", f"--port={port}", "--node-ip-address=127.0.0.1",
            f"--num-cpus={num_cpus}", "--include-dashboard=false", "--disable-usage-stats",
-           "--object-store-memory=200000000"]
+           "--object-store-memory=200000000", f"--temp-dir={temp_dir}"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     saved = {k: os.environ.get(k) for k in LOOPBACK_ENV}
@@ -94,3 +98,4 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
                 os.environ[k] = v
         _HEADS.pop(f"127.0.0.1:{port}", None)
         _end_group(proc)
+        shutil.rmtree(temp_dir, ignore_errors=True)

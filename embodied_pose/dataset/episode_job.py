@@ -132,10 +132,10 @@ def make_episode_shards(
 
             bar = tqdm(total=count, unit="episode", desc=f"episodes ({split})", dynamic_ncols=True)
         for i, result in ex.map_unordered(_shard_task, items, shared=shared):
-            if load_seconds is None:  # the first shard's own time is counted as generation
-                load_seconds = max(0.0, time.perf_counter() - t0 - result["seconds"])
             if isinstance(result, TaskFailure):
                 raise RuntimeError(f"shard {i} failed: {result.line()}\n{result.traceback}")
+            if load_seconds is None:  # the first shard's own time is counted as generation
+                load_seconds = max(0.0, time.perf_counter() - t0 - result["seconds"])
             path = out / f"shard_{i:05d}.npz"
             write_bytes_atomic(path, result["npz"])
             results[i] = {"file": path.name, "count": result["count"], "frames": result["frames"],

@@ -55,7 +55,7 @@ __all__ = [
 LIBRARY_FORMAT = "embodied-pose-motion-library"
 LIBRARY_VERSION = 1
 #: Bumped when the retargeting code changes what it writes: part of every cache key.
-RETARGET_CODE_VERSION = "retarget-2026-12-18"
+RETARGET_CODE_VERSION = "retarget-2026-12-18b"  # b: any-rig maps, BVH channels that replace offsets
 MOCAP_SUFFIXES = (".bvh", ".amc", ".npz")
 
 
@@ -102,8 +102,14 @@ class ClipFile:
 # ----------------------------------------------------------------------------- discovery
 
 
+def _is_mocap(f: Path) -> bool:
+    """A BVH or AMC file, or an AMASS npz."""
+    suffix = f.suffix.lower()
+    return f.is_file() and (suffix in (".bvh", ".amc") or (suffix == ".npz" and _looks_like_amass(f)))
+
+
 def _has_mocap(folder: Path) -> bool:
-    return any(f.suffix.lower() in (".bvh", ".amc") for f in folder.iterdir() if f.is_file())
+    return any(_is_mocap(f) for f in folder.iterdir())
 
 
 def _source_folders(root: Path) -> list[tuple[str, Path]]:
@@ -115,7 +121,7 @@ def _source_folders(root: Path) -> list[tuple[str, Path]]:
         return [(root.name, root)]
     out = []
     for sub in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        if any(f.suffix.lower() in (".bvh", ".amc") for f in sub.rglob("*")):
+        if any(_is_mocap(f) for f in sub.rglob("*")):
             out.append((sub.name, sub))
     return out
 
@@ -165,14 +171,19 @@ def discover_clips(mocap_dirs: Sequence[str | Path]) -> list[ClipFile]:
     Raises LibraryError for a folder that does not exist or holds no mocap.
     """
     clips: list[ClipFile] = []
+    seen: dict[str, Path] = {}  # source name -> its folder
     for d in mocap_dirs:
         root = Path(d)
         if not root.is_dir():
             raise LibraryError(f"{root}: no such folder (--mocap takes folders of BVH, ASF/AMC or AMASS files)")
         sources = _source_folders(root)
         if not sources:
-            raise LibraryError(f"{root}: no BVH or AMC files in it or its sub-folders")
+            raise LibraryError(f"{root}: no BVH, AMC or AMASS npz files in it or its sub-folders")
         for name, folder in sources:
+            if name in seen and seen[name] != folder.resolve():
+                raise LibraryError(f"two source folders are both named {name!r} ({seen[name]} and {folder}): a "
+                                   "source is named by its folder, so rename one")
+            seen[name] = folder.resolve()
             notes = _descriptions(folder)
             for f in sorted(folder.rglob("*")):
                 if not f.is_file() or f.suffix.lower() not in MOCAP_SUFFIXES or f.name.startswith("."):
@@ -332,14 +343,14 @@ def _select_duplicates(clips: list[ClipFile], infos: dict[str, SourceInfo]) -> t
 
     for c in clips:
         trial = infos[c.source].trial_of(c.stem)
-        if trial is None:
+        if trial is None or (c.path.suffix.lower() == ".amc" and c.asf is None):  # cannot be read: not a choice
             continue
         if trial not in best or rank(c) < rank(best[trial]):
             best[trial] = c
     kept, dups = [], []
     for c in clips:
         trial = infos[c.source].trial_of(c.stem)
-        if trial is not None and best[trial] is not c:
+        if trial is not None and trial in best and best[trial] is not c:
             dups.append({"input": c.input, "trial": trial, "kept": best[trial].input})
         else:
             kept.append(c)
@@ -396,6 +407,8 @@ def build_library(
         key = _cache_key(sha, _sha256(asf_data) if asf_data is not None else None, settings)
         subject = info.subject_of(clip.stem)
         split = splits.setdefault(subject, info.split_of(subject))
+        if info.use == "validation" and split == "train":  # its terms: never trained on, whatever the table says
+            split = "validation"
         folders = clip.path.relative_to(clip.folder).parent.as_posix()
         description = clip.description or trial_notes.get(info.trial_of(clip.stem), "")
         entry = {
@@ -458,7 +471,7 @@ def build_library(
                 e = job["entry"]
                 if isinstance(result, TaskFailure):
                     failures[e["input"]] = {"input": e["input"], "source": e["source"], "key": e["key"],
-                                            "reason": result.message.strip().splitlines()[0]
+                                            "reason": (result.message.strip().splitlines() or [result.error])[0]
                                             if result.error == "ClipError" else result.line()}
                 else:
                     write_bytes_atomic(lib / e["file"], result["npz"])

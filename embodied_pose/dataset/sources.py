@@ -108,9 +108,10 @@ class SourceInfo:
     category: Callable[[str], str | None] | None = None
 
     def subject_of(self, stem: str) -> str:
-        """The subject id of a clip whose file stem is ``stem``."""
+        """The subject id of a clip whose file stem is ``stem`` ('<source>/<first name token>' for a source
+        without a rule: the slash keeps it apart from every known source's ids)."""
         sub = self.subject(stem) if callable(self.subject) else None
-        return sub or f"{self.name}_{_first_token(stem)}"
+        return sub or f"{self.name}/{_first_token(stem)}"
 
     def trial_of(self, stem: str) -> str | None:
         """The trial id shared by copies of one recording (None: not known to be duplicated)."""

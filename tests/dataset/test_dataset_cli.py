@@ -48,7 +48,7 @@ def test_build_episodes_and_info(tmp_path):
     res = runner.invoke(main, ["dataset", "info", str(lib)])
     assert res.exit_code == 0 and "unknown: supplied by the user" in res.output
     res = runner.invoke(main, ["dataset", "build", "--mocap", str(tmp_path / "eps"), "--out", str(lib)])
-    assert res.exit_code != 0 and "no BVH or AMC files" in res.output and "Traceback" not in res.output
+    assert res.exit_code != 0 and "no BVH, AMC or AMASS npz files" in res.output and "Traceback" not in res.output
 
 
 def test_an_interrupted_build_exits_130_and_continues(tmp_path):

@@ -76,9 +76,10 @@ def test_build_writes_clips_index_and_reports_failures(built):
     assert index["duplicates"] == [{"input": "cmu_iclone/02_01.bvh", "trial": "cmu02_01", "kept": "cmu/02_01.bvh"}]
     for c in index["clips"]:
         assert c["seconds"] == pytest.approx(c["frames"] / 30.0)
-        assert c["landmark_error_mean"] < 0.03 and c["category"] == "walk" or c["source"] == "cmu"
+        assert c["landmark_error_mean"] < 0.03
         assert len(c["segment_scale"]) == 24 and 1.4 < c["height"] < 2.0
-    assert index["splits"] == {"cmu02": "train", "mine_alice": "train"}
+    assert [c["category"] for c in index["clips"]] == ["other", "walk"]  # 02_01 says nothing; alice_walk does
+    assert index["splits"] == {"cmu02": "train", "mine/alice": "train"}
     assert "mocap.cs.cmu.edu" in index["sources"]["cmu"]["licence"]
 
 
@@ -132,7 +133,7 @@ def test_splits_are_fixed_once(built, tmp_path):
     copy = tmp_path / "lib"
     shutil.copytree(lib, copy)
     index = json.loads((copy / "index.json").read_text())
-    index["splits"]["mine_alice"] = "test"  # as if an earlier rule had put this subject in test
+    index["splits"]["mine/alice"] = "test"  # as if an earlier rule had put this subject in test
     (copy / "index.json").write_text(json.dumps(index))
     build_library([root], copy, executor=LOCAL2, progress=False)
     library = MotionLibrary(copy)
@@ -183,6 +184,53 @@ def test_a_full_disk_leaves_a_consistent_library(built, tmp_path, monkeypatch):
     index = json.loads((lib / "index.json").read_text())
     assert [c["file"] for c in index["clips"]] == [p.relative_to(lib).as_posix() for p in calls]
     assert not list(lib.rglob("*.part"))
+
+
+def test_a_validation_only_source_never_trains_and_folder_names_cannot_collide(tmp_path):
+    # a user's folder named like a shared source's subject prefix, and the validation-only source itself
+    for folder, name in (("accad", "Male1_walk.bvh"), ("sfu_accad", "Male1_C11_run.bvh")):
+        (tmp_path / "mocap" / folder).mkdir(parents=True)
+        shutil.copy(WALK, tmp_path / "mocap" / folder / name)
+    lib = tmp_path / "lib"
+    build_library([tmp_path / "mocap"], lib, executor=ExecutorConfig(workers=2), progress=False)
+    index = json.loads((lib / "index.json").read_text())
+    by_input = {c["input"]: c for c in index["clips"]}
+    assert by_input["sfu_accad/Male1_C11_run.bvh"]["split"] == "validation"
+    assert by_input["accad/Male1_walk.bvh"]["subject"] == "accad/male1"  # not sfu_accad's accad_male1
+    # even a split table that says train (an older index) cannot put it in train
+    index["splits"]["accad_male1"] = "train"
+    (lib / "index.json").write_text(json.dumps(index))
+    build_library([tmp_path / "mocap"], lib, executor=ExecutorConfig(workers=1), progress=False)
+    assert all(c["source"] != "sfu_accad" for c in MotionLibrary(lib).clips("train"))
+    assert [c["split"] for c in MotionLibrary(lib).clips(source="sfu_accad")] == ["validation"]
+    # two source folders of one name would share inputs and licences: refused
+    (tmp_path / "other" / "accad").mkdir(parents=True)
+    shutil.copy(WALK, tmp_path / "other" / "accad" / "Zed_walk.bvh")
+    with pytest.raises(LibraryError, match="two source folders are both named 'accad'"):
+        discover_clips([tmp_path / "mocap", tmp_path / "other" / "accad"])
+
+
+def test_a_trial_whose_preferred_copy_cannot_be_read_keeps_another(tmp_path):
+    (tmp_path / "cmu_amc").mkdir()
+    (tmp_path / "cmu_amc" / "02_01.amc").write_text(":FULLY-SPECIFIED\n")  # no 02.asf beside it
+    (tmp_path / "cmu").mkdir()
+    shutil.copy(WALK, tmp_path / "cmu" / "02_01.bvh")
+    lib = tmp_path / "lib"
+    build_library([tmp_path], lib, executor=ExecutorConfig(workers=1), progress=False)
+    index = json.loads((lib / "index.json").read_text())
+    assert [c["input"] for c in index["clips"]] == ["cmu/02_01.bvh"] and index["failures"] == []
+    assert index["duplicates"] == [{"input": "cmu_amc/02_01.amc", "trial": "cmu02_01", "kept": "cmu/02_01.bvh"}]
+
+
+def test_written_files_get_the_usual_permissions(built):
+    import os
+    import stat
+
+    _, lib, _ = built
+    mask = os.umask(0o022)
+    os.umask(mask)
+    for f in [lib / "index.json", *(lib / "clips").rglob("*.npz")]:
+        assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~mask, f
 
 
 def test_library_errors_name_the_file(tmp_path):

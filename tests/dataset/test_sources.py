@@ -35,7 +35,8 @@ def test_user_folder_licence_and_hashed_splits(tmp_path):
     assert info.licence.startswith("LICENSE.txt: CC BY-NC") and info.use == "validation"
     plain = source_info("mine", tmp_path / "nothing")
     assert plain.use == "training" and plain.licence.startswith("unknown")
-    splits = [plain.split_of(f"mine_s{i}") for i in range(200)]
+    assert plain.subject_of("kim_walk_02") == "mine/kim"
+    splits = [plain.split_of(f"mine/s{i}") for i in range(200)]
     assert 0.7 < splits.count("train") / 200 < 0.9 and splits.count("test") > 5
     assert hashed_split("mine_s1") == hashed_split("mine_s1")
 
