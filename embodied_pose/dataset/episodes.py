@@ -68,6 +68,7 @@ import numpy as np
 
 from embodied_pose.atomic_io import npz_bytes, write_bytes_atomic, write_json_atomic
 from embodied_pose.body import Body, keypoints_from_joints
+from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.body.skeleton import NUM_JOINTS
 from embodied_pose.camera import Camera
 from embodied_pose.dataset.augment import mirror_motion, reshape_body, retime_window, sample_body
@@ -75,7 +76,7 @@ from embodied_pose.dataset.rooms import RoomConfig, motion_footprint, random_roo
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import move_motion
 from embodied_pose.observe.keypoint_file import KeypointSequence
-from embodied_pose.observe.synthetic import occluded_by_scene
+from embodied_pose.observe.synthetic import frames_in_view, occluded_by_scene
 from embodied_pose.scene.io import scene_from_dict, scene_to_dict
 from embodied_pose.scene.primitives import Scene
 from embodied_pose.scene.sdf import scene_sdf_without_floor
@@ -317,26 +318,6 @@ class Episode:
 # ---------------------------------------------------------------------------------------------
 
 
-def _look_rotation(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """World->camera rotation of a camera at eye looking at target, no roll (as Camera.look_at). -> (3, 3)"""
-    forward = target - eye
-    forward = forward / np.linalg.norm(forward)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= max(np.linalg.norm(right), 1e-12)
-    down = np.cross(forward, right)
-    return np.stack([right, down, forward])
-
-
-def _rot(axis: str, angle: float) -> np.ndarray:
-    """Rotation by `angle` (rad) about a coordinate axis of the camera frame. -> (3, 3)"""
-    c, s = math.cos(angle), math.sin(angle)
-    if axis == "x":
-        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-    if axis == "y":
-        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _focal_range(cfg: CameraConfig, width: int, height: int) -> tuple[float, float]:
     """Focal lengths (px) within cfg.focal whose field of view across the longer side is in cfg.fov_deg."""
     half = 0.5 * max(width, height)
@@ -385,24 +366,20 @@ def sample_episode_camera(motion: Motion, rng: np.random.Generator, scene: Scene
         clear = not furnished or float(scene_sdf_without_floor(scene, eye)) >= cfg.clearance
         if best is not None and best[1] and not clear:
             continue
-        R = _rot("z", roll) @ _rot("x", pitch) @ _rot("y", yaw) @ _look_rotation(eye, target)
+        R = (elementary_rotation("z", roll) @ elementary_rotation("x", pitch) @ elementary_rotation("y", yaw)
+             @ Camera.look_at(eye, target, 60.0, width, height).R)  # aim jitter and roll about the look-at
         t = -R @ eye
-        cam_kp = kp @ R.T + t
-        depth = cam_kp[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = focal * cam_kp[..., 0] / depth + 0.5 * width
-            v = focal * cam_kp[..., 1] / depth + 0.5 * height
-        m = cfg.margin_px
-        inside = (depth > 0) & (u >= m) & (u <= width - m) & (v >= m) & (v <= height - m)
-        ok = inside.all(axis=1) & ((joints @ R[2] + t[2]).min(axis=1) >= cfg.min_depth)
+        K = np.array([[focal, 0.0, 0.5 * width], [0.0, focal, 0.5 * height], [0.0, 0.0, 1.0]])
+        # every keypoint in the image; every joint min_depth in front (>= 0.3 m, which frames_in_view asks)
+        ok = frames_in_view(Camera(K, R, t, width, height), kp, cfg.margin_px) & (
+            (joints @ R[2] + t[2]).min(axis=1) >= cfg.min_depth)
         frac = float(ok.mean())
         if best is None or (clear, frac) > (best[1], best[0]):
-            best = (frac, clear, R, t, focal)
+            best = (frac, clear, R, t, K)
         if clear and frac == 1.0:
             break
     assert best is not None
-    frac, _, R, t, focal = best
-    K = np.array([[focal, 0.0, 0.5 * width], [0.0, focal, 0.5 * height], [0.0, 0.0, 1.0]])
+    frac, _, R, t, K = best
     return Camera(K, R, t, width, height), frac
 
 
