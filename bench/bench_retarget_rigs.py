@@ -2,8 +2,9 @@
 
     python bench/bench_retarget_rigs.py [--max-seconds 20] [--json out.json] [--only reactidle,sfu_accad]
 
-Clips: every ``.bvh``; every ``.amc`` with its ASF (``NN.asf`` for ``NN_TT.amc`` in ``cmu/`` and
-``cmu_amc/``, ``HDM_<actor>.asf`` in the same folder for HDM05). Columns: file, the landmark table
+Clips: those ``embodied_pose.dataset.library.discover_clips`` finds (every ``.bvh``; every ``.amc``
+with its ASF: ``NN.asf`` for ``NN_TT.amc``, ``HDM_<actor>.asf`` for HDM05), duplicated trials included.
+Columns: file, the landmark table
 used (``auto`` for rigs read from their joint tree), unit and up axis detected by the reader, mean
 landmark error (cm), mean distance of the standing feet from the floor (cm, ``retarget_error``),
 seconds (read + retarget). A clip that cannot be retargeted prints its one-line reason. The summary
@@ -15,36 +16,19 @@ per second on one core).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from embodied_pose.dataset.library import discover_clips
+from embodied_pose.json_output import write_json
 from embodied_pose.motion.asf_amc import read_asf_amc
 from embodied_pose.motion.bvh import read_bvh
 from embodied_pose.motion.retarget import retarget, retarget_error
 
 MOCAP = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap"
-
-
-def clips(root: Path) -> list[tuple[str, list[Path]]]:
-    """(folder, files) for every clip under ``root``: [bvh] or [asf, amc]."""
-    out: list[tuple[str, list[Path]]] = []
-    for bvh in sorted(root.rglob("*.bvh")):
-        out.append((bvh.relative_to(root).parts[0], [bvh]))
-    for amc in sorted(root.rglob("*.amc")):
-        stem = amc.stem
-        cands = [amc.parent / f"{stem.split('_')[0]}.asf"]
-        if stem.startswith("HDM_"):
-            cands.insert(0, amc.parent / f"HDM_{stem.split('_')[1]}.asf")
-        asf = next((c for c in cands if c.is_file()), None)
-        if asf is None:
-            out.append((amc.relative_to(root).parts[0], [amc]))
-        else:
-            out.append((amc.relative_to(root).parts[0], [asf, amc]))
-    return out
 
 
 def run_clip(files: list[Path], max_seconds: float | None, fps: float) -> dict:
@@ -89,7 +73,8 @@ def main() -> None:
     root = MOCAP.resolve()
     if not root.is_dir():
         raise SystemExit(f"no mocap data at {root}")
-    todo = clips(root)
+    # the library's own discovery: every BVH, every AMC with its ASF (duplicated trials included here)
+    todo = [(c.source, [c.asf, c.path] if c.asf is not None else [c.path]) for c in discover_clips([root])]
     if args.only:
         keep = set(args.only.split(","))
         todo = [c for c in todo if c[0] in keep]
@@ -128,7 +113,7 @@ def main() -> None:
         }  # fmt: skip
         print(f"{folder:12s} {len(ok):4d} {len(rs) - len(ok):6d} {np.median(e):9.2f} {np.max(e):7.2f} {','.join(fams)}")
     if args.json:
-        args.json.write_text(json.dumps({"rows": rows, "summary": summary, "max_seconds": args.max_seconds}, indent=1))
+        write_json(args.json, {"rows": rows, "summary": summary, "max_seconds": args.max_seconds})
 
 
 if __name__ == "__main__":
