@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from embodied_pose.motion.rig_map import name_side
+
 __all__ = [
     "MotionFileError",
     "SkeletalMotion",
@@ -304,66 +306,11 @@ def looks_like_tpose(motion: SkeletalMotion, frame: int = 0) -> bool:
     return bool(same_level and upper and span > 0.7 * height)
 
 
-_BODY_PARTS = (
-    "hand",
-    "wrist",
-    "foot",
-    "toe",
-    "shin",
-    "thigh",
-    "hip",
-    "knee",
-    "ankle",
-    "shoulder",
-    "shldr",
-    "elbow",
-    "forearm",
-    "arm",
-    "collar",
-    "clavicle",
-    "humerus",
-    "radius",
-    "femur",
-    "tibia",
-    "buttock",
-    "finger",
-    "thumb",
-    "index",
-    "mid",
-    "ring",
-    "pinky",
-    "eye",
-    "ear",
-    "leg",
-    "upleg",
-    "calf",
-    "heel",
-)
-
-
-def _side_of(name: str) -> str | None:
-    """'l', 'r' or None, from the usual left/right naming conventions.
-
-    Recognises ``Left*``/``Right*`` (cgspeed CMU), ``CC_Base_L_*`` (Reallusion), ``*.l`` and
-    ``*_l`` (MakeHuman), ``lShin`` (DAZ) and ``lfemur`` (CMU ASF) styles.
-    """
-    n = name.lower().split(":")[-1]
-    if "left" in n:
-        return "l"
-    if "right" in n:
-        return "r"
-    for side in ("l", "r"):
-        if n.startswith((f"cc_base_{side}_", f"{side}_", f"{side}.")) or n.endswith((f".{side}", f"_{side}")):
-            return side
-    if len(n) > 1 and n[0] in "lr" and n[1:].startswith(_BODY_PARTS):
-        return n[0]
-    return None
-
-
 def _find_by_keywords(names: Sequence[str], side: str, keywords: Sequence[str]) -> int | None:
     """First joint on ``side`` whose name contains one of ``keywords`` (in keyword priority order).
 
-    Names containing finger words are skipped so that e.g. 'LeftHandThumb' does not win over
+    The side is :func:`embodied_pose.motion.rig_map.name_side`'s (every naming convention the retargeter
+    reads). Names containing finger words are skipped so that e.g. 'LeftHandThumb' does not win over
     'LeftHand'; among several matches the shortest name wins.
     """
     skip = ("thumb", "index", "mid", "ring", "pinky", "finger", "twist", "share", "end", "metacarpal")
@@ -371,7 +318,7 @@ def _find_by_keywords(names: Sequence[str], side: str, keywords: Sequence[str]) 
         hits = [
             (len(n), j)
             for j, n in enumerate(names)
-            if kw in n.lower() and _side_of(n) == side and not any(s in n.lower() for s in skip)
+            if kw in n.lower() and name_side(n)[0] == side and not any(s in n.lower() for s in skip)
         ]
         if hits:
             return min(hits)[1]
