@@ -37,6 +37,15 @@ PARENTS: np.ndarray = np.array(
     [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21], dtype=int
 )
 
+#: (left, right) joint pairs: hip, knee, ankle, foot, collar, shoulder, elbow, wrist, hand (SMPL puts a
+#: right joint right after its left one)
+LEFT_RIGHT_PAIRS: tuple[tuple[int, int], ...] = tuple((j, j + 1) for j in (1, 4, 7, 10, 13, 16, 18, 20, 22))
+#: joint j of the mirrored skeleton is joint MIRROR_PERMUTATION[j]: each pair swapped, (24,) int
+MIRROR_PERMUTATION: np.ndarray = np.arange(NUM_JOINTS)
+for _left, _right in LEFT_RIGHT_PAIRS:
+    MIRROR_PERMUTATION[_left], MIRROR_PERMUTATION[_right] = _right, _left
+MIRROR_PERMUTATION.setflags(write=False)
+
 # Rest joint positions as fractions of height H, (x forward, y left, z up), feet on the floor.
 _REST_FRACTIONS = np.array(
     [

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from embodied_pose.body import Body
-from embodied_pose.body.skeleton import NUM_JOINTS, REFERENCE_BMI
+from embodied_pose.body.skeleton import LEFT_RIGHT_PAIRS, MIRROR_PERMUTATION, NUM_JOINTS, REFERENCE_BMI
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.resample import resample_axis_angle, resample_linear
 from embodied_pose.motion.retarget import floor_shift
@@ -35,19 +35,6 @@ __all__ = [
     "sample_body",
 ]
 
-#: (left, right) SMPL joint pairs: hip, knee, ankle, foot, collar, shoulder, elbow, wrist, hand
-LEFT_RIGHT_PAIRS: tuple[tuple[int, int], ...] = tuple((j, j + 1) for j in (1, 4, 7, 10, 13, 16, 18, 20, 22))
-
-
-def _mirror_permutation() -> np.ndarray:
-    perm = np.arange(NUM_JOINTS)
-    for left, right in LEFT_RIGHT_PAIRS:
-        perm[left], perm[right] = right, left
-    return perm
-
-
-#: joint j of a mirrored skeleton is joint MIRROR_PERMUTATION[j] of the original, (24,) int
-MIRROR_PERMUTATION: np.ndarray = _mirror_permutation()
 _FLIP_Y = np.array([1.0, -1.0, 1.0])  # the reflection M = diag(1, -1, 1) acting on points
 _FLIP_AXIS = np.array([-1.0, 1.0, -1.0])  # its action on axis-angles: M R M has axis (-x, y, -z)
 

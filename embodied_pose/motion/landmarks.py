@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from embodied_pose.body.skeleton import JOINT_NAMES
+from embodied_pose.body.skeleton import JOINT_NAMES, LEFT_RIGHT_PAIRS
 
 __all__ = [
     "LANDMARK_JOINTS",
@@ -135,7 +135,7 @@ def _lr(left: dict[int, str | tuple[str, ...]], mirror: Sequence[tuple[str, str]
     """Complete a left-side table with the right side: our left joint j has right joint j + 1
     (SMPL order), and the right name is the left name with the first matching substitution."""
     out: dict[int, tuple[str, ...]] = {}
-    right_of = {1: 2, 4: 5, 7: 8, 10: 11, 16: 17, 18: 19, 20: 21, 22: 23}
+    right_of = dict(LEFT_RIGHT_PAIRS)
     for j, names in left.items():
         names = (names,) if isinstance(names, str) else tuple(names)
         out[j] = names

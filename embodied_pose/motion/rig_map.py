@@ -108,7 +108,6 @@ _BODY_WORDS = (
     "up", "low", "pectoral", "scap",
 )  # fmt: skip
 _PREFIXES = ("ccbase", "bip001", "bip01", "def", "org")
-_RIGHT_OF = {1: 2, 4: 5, 7: 8, 10: 11, 16: 17, 18: 19, 20: 21, 22: 23}
 
 
 def name_side(name: str) -> tuple[str | None, str]:
