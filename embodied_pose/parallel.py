@@ -20,10 +20,11 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ExecutorConfig", "ParallelExecutor", "TaskFailure", "SINGLE_THREAD_ENV"]
+__all__ = ["ExecutorConfig", "ParallelExecutor", "TaskFailure", "SINGLE_THREAD_ENV", "temporary_environ"]
 
 #: Seconds between checks that a Ray cluster still answers while its tasks run (ray.wait has no such check).
 LIVENESS_CHECK_S = 30.0
@@ -67,6 +68,21 @@ class TaskFailure:
         """One line for a report: 'ErrorType: message'."""
         first = self.message.strip().splitlines()[0] if self.message.strip() else ""
         return f"{self.error}: {first}" if first else self.error
+
+
+@contextmanager
+def temporary_environ(values: dict[str, str]) -> Iterator[None]:
+    """Set environment variables for the block, then put back what was there (or nothing)."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _is_loopback(address: str) -> bool:
@@ -227,18 +243,10 @@ class ParallelExecutor:
     def _start_pool(self, workers: int, shared: Any) -> ProcessPoolExecutor:
         """A pool of ``workers`` spawned processes with one BLAS thread each, all started now."""
         context = multiprocessing.get_context("spawn")  # fork would copy a parent's threads and MuJoCo state
-        saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
-        os.environ.update(SINGLE_THREAD_ENV)  # inherited by the workers spawned below, restored after
-        try:
+        with temporary_environ(SINGLE_THREAD_ENV):  # inherited by the workers spawned here
             pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_local_worker,
                                        initargs=(shared,))
             wait([pool.submit(os.getpid) for _ in range(workers)])
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         return pool
 
     def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:

@@ -14,6 +14,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from embodied_pose.parallel import temporary_environ
+
 #: Makes Ray use 127.0.0.1 as the node address (by default it picks the machine's outward interface).
 LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
 
@@ -84,18 +86,12 @@ def local_ray_head(num_cpus: int = 2) -> Iterator[str]:
            "--object-store-memory=200000000", f"--temp-dir={temp_dir}"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    saved = {k: os.environ.get(k) for k in LOOPBACK_ENV}
     try:
         _wait_for_port(port, proc, 120.0)
-        os.environ.update(LOOPBACK_ENV)
         _HEADS[f"127.0.0.1:{port}"] = proc
-        yield f"127.0.0.1:{port}"
+        with temporary_environ(LOOPBACK_ENV):
+            yield f"127.0.0.1:{port}"
     finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
         _HEADS.pop(f"127.0.0.1:{port}", None)
         _end_group(proc)
         shutil.rmtree(temp_dir, ignore_errors=True)
