@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from embodied_pose.atomic_io import npz_bytes, write_bytes_atomic
-from embodied_pose.dataset.episodes import EpisodeConfig, generate_shard, write_manifest
+from embodied_pose.atomic_io import npz_bytes
+from embodied_pose.dataset.episodes import EpisodeConfig, generate_shard, write_manifest, write_shard_bytes
 from embodied_pose.dataset.library import MotionLibrary
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 
@@ -101,8 +101,6 @@ def make_episode_shards(
     Bodies for the proportion augmentation are the train split's fitted bodies (their span), whatever the
     split. Raises ValueError for no clips, a bad count or shard size.
     """
-    import hashlib
-
     if count < 1:
         raise ValueError(f"--count must be at least 1, got {count}")
     if shard_size < 1:
@@ -137,9 +135,8 @@ def make_episode_shards(
             if load_seconds is None:  # the first shard's own time is counted as generation
                 load_seconds = max(0.0, time.perf_counter() - t0 - result["seconds"])
             path = out / f"shard_{i:05d}.npz"
-            write_bytes_atomic(path, result["npz"])
-            results[i] = {"file": path.name, "count": result["count"], "frames": result["frames"],
-                          "first_index": result["first_index"], "sha256": hashlib.sha256(result["npz"]).hexdigest()}
+            results[i] = write_shard_bytes(result["npz"], path, count=result["count"], frames=result["frames"],
+                                           first_index=result["first_index"])
             frames += result["frames"]
             if bar is not None:
                 bar.update(result["count"])

@@ -104,6 +104,7 @@ __all__ = [
     "sample_episode_camera",
     "write_manifest",
     "write_shard",
+    "write_shard_bytes",
     "write_shards",
 ]
 
@@ -617,12 +618,17 @@ def write_shard(arrays: dict[str, np.ndarray], path: str | Path, *, compress: bo
     """Write shard arrays atomically as an npz whose bytes depend only on the arrays (fixed zip
     timestamps, so the same episodes give the same file on any machine or worker).
     -> the manifest entry {file, count, frames, first_index, sha256}"""
-    path = Path(path)
-    data = npz_bytes(arrays, compress=compress)
-    write_bytes_atomic(path, data)
     index = np.asarray(arrays["index"])
-    return {"file": path.name, "count": int(len(arrays["episode_start"]) - 1), "frames": int(len(arrays["pose"])),
-            "first_index": int(index[0]) if len(index) else -1, "sha256": hashlib.sha256(data).hexdigest()}
+    return write_shard_bytes(npz_bytes(arrays, compress=compress), path, count=int(len(arrays["episode_start"]) - 1),
+                             frames=int(len(arrays["pose"])), first_index=int(index[0]) if len(index) else -1)
+
+
+def write_shard_bytes(data: bytes, path: str | Path, *, count: int, frames: int, first_index: int) -> dict[str, Any]:
+    """Write a shard already made into npz bytes (by a worker) atomically. -> its manifest entry"""
+    path = Path(path)
+    write_bytes_atomic(path, data)
+    return {"file": path.name, "count": int(count), "frames": int(frames), "first_index": int(first_index),
+            "sha256": hashlib.sha256(data).hexdigest()}
 
 
 def write_manifest(out_dir: str | Path, shards: Sequence[dict[str, Any]], *, config: EpisodeConfig | None = None,
