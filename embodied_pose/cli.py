@@ -1,4 +1,4 @@
-"""The `embodied-pose` command line: retarget, synth, estimate, eval, run, demo, dataset, info."""
+"""The `embodied-pose` command line: retarget, synth, estimate, eval, run, demo, dataset, train, info."""
 
 from __future__ import annotations
 
@@ -206,10 +206,13 @@ def _load_init_pose(path: str) -> np.ndarray:
               help="'auto' (fit the first frames) or an npz with the first pose ('pose').")
 @click.option("--physics/--no-physics", default=True, show_default=True,
               help="--no-physics runs the kinematic-only baseline.")
+@click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
+              help="Kinematic policy: 'model-based', 'learned' (the shipped network) or a weights .npz file.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
 def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None,
-             body_path: str | None, init: str, physics: bool, out: str, json_out: str | None) -> None:
+             body_path: str | None, init: str, physics: bool, kinematic_policy: str, out: str,
+             json_out: str | None) -> None:
     """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
     from tqdm import tqdm
 
@@ -217,9 +220,11 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimatorConfig, estimate_sequence
     from embodied_pose.observe.keypoint_file import load_keypoints
+    from embodied_pose.policy.learned import make_kinematic_policy
     from embodied_pose.scene import load_scene
 
     _require_suffix(out, "--out", (".npz",))
+    make_kinematic_policy(kinematic_policy, Body(), 30.0)  # a bad weights file fails before any work
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path)
     if (seq.width, seq.height) != (camera.width, camera.height):
@@ -237,8 +242,9 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     else:
         body = Body(height, mass)
     with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
+        config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy)
         result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
-                                   config=EstimatorConfig(physics=physics), init=init_pose, progress=bar.update,
+                                   config=config, init=init_pose, progress=bar.update,
                                    keypoint_format=seq.format)
     result.save(out)
     summary = result.summary()
@@ -478,6 +484,55 @@ def dataset_info(library: str, json_out: str | None) -> None:
     for name, src in lib.index["sources"].items():
         click.echo(f"{name}: use {src['use']}; {src['licence']}")
     _write_json(json_out, summary)
+
+
+@main.group()
+def train() -> None:
+    """Train the learned components (the [train] extra: PyTorch on CPU)."""
+
+
+@train.command(name="policy")
+@click.option("--library", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Motion library folder (`dataset build`); episodes come from its train split.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Run folder: log.csv, tb/, checkpoint.pt, policy.npz.")
+@click.option("--iterations", type=click.IntRange(min=1), default=100, show_default=True,
+              help="Collect-and-fit iterations in all (a resumed run goes on to this number).")
+@click.option("--episodes", "episodes_per_iteration", type=click.IntRange(min=1), default=32, show_default=True,
+              help="Episodes run through the estimator per iteration.")
+@click.option("--epochs", type=click.IntRange(min=1), default=10, show_default=True,
+              help="Epochs over the memory per iteration.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--checkpoint-every", "checkpoint_every_s", type=click.FloatRange(min=1.0), default=300.0,
+              show_default=True, help="Seconds between checkpoints.")
+@click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.pt.")
+@click.option("--workers", type=click.IntRange(min=1), help="Parallel rollouts (default: cores or the cluster's CPUs).")
+@click.option("--ray-address", help="Run the rollouts on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the last iteration's figures as JSON.")
+def train_policy_cmd(library: str, out_dir: str, iterations: int, episodes_per_iteration: int, epochs: int, seed: int,
+                     checkpoint_every_s: float, resume: bool, workers: int | None, ray_address: str | None,
+                     json_out: str | None) -> None:
+    """Dynamics-regulated training of the kinematic policy (the paper's Algorithm 1) on synthetic episodes."""
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        raise click.ClickException("training needs PyTorch: pip install 'embodied-pose[train]'") from None
+    from dataclasses import replace
+
+    from embodied_pose.dataset.library import MotionLibrary
+    from embodied_pose.train.policy_trainer import TrainPolicyConfig, train_policy
+
+    config = replace(TrainPolicyConfig(), iterations=iterations, episodes_per_iteration=episodes_per_iteration,
+                     epochs=epochs, seed=seed, checkpoint_every_s=checkpoint_every_s)
+    try:
+        row = train_policy(MotionLibrary(library), out_dir, config, resume=resume,
+                           executor=_executor_config(workers, ray_address), echo=click.echo)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    nan = float("nan")
+    click.echo(f"{row.get('iteration', -1) + 1} iterations in {out_dir}: policy.npz "
+               f"(loss {row.get('loss_end', nan):.3f}, survival {row.get('survival', nan):.2f})")
+    _write_json(json_out, row)
 
 
 @main.command()

@@ -37,9 +37,10 @@ from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
 from embodied_pose.humanoid.qpos import pose_to_qpos, poses_to_qvel
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
-from embodied_pose.policy import ModelBasedPolicy, PolicyConfig
+from embodied_pose.policy import KinematicPolicy, PolicyConfig
 from embodied_pose.policy.flat_feet import flat_feet
 from embodied_pose.policy.foot_lock import FootLock, FootLockConfig
+from embodied_pose.policy.learned import make_kinematic_policy
 from embodied_pose.policy.swing_clearance import SwingClearanceConfig, swing_clearance
 from embodied_pose.pose_prior import load_pose_prior
 from embodied_pose.result import SequenceResult
@@ -62,6 +63,9 @@ class EstimatorConfig:
 
     mpg: MPGConfig = field(default_factory=MPGConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
+    # the kinematic policy: "model-based" (target = q_t + phi_t), "learned" (the shipped network,
+    # embodied_pose/data/policy) or a weights file (embodied_pose.policy.learned)
+    kinematic_policy: str = "model-based"
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
@@ -154,8 +158,9 @@ class Estimator:
     """
 
     def __init__(self, camera: Camera, scene: Scene, body: Body, config: EstimatorConfig | None = None, *,
-                 fps: float = 30.0, keypoint_format: str = "ep12") -> None:
-        """keypoint_format: the detector format the 12 keypoints were mapped from (its mid-hip definition)."""
+                 fps: float = 30.0, keypoint_format: str = "ep12", policy: KinematicPolicy | None = None) -> None:
+        """keypoint_format: the detector format the 12 keypoints were mapped from (its mid-hip definition);
+        policy: a kinematic policy object instead of the one `config.kinematic_policy` names (a trainer's)."""
         self.camera, self.scene, self.body = camera, scene, body
         self.config = cfg = config or EstimatorConfig()
         self.fps = float(fps)
@@ -167,7 +172,8 @@ class Estimator:
         self.keypoint_format = keypoint_format
         self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support, pose_prior=prior,
                                                keypoint_format=keypoint_format)
-        self.policy = ModelBasedPolicy(cfg.policy)
+        self.policy = (policy if policy is not None
+                       else make_kinematic_policy(cfg.kinematic_policy, body, self.fps, cfg.policy))
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None

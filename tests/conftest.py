@@ -25,3 +25,22 @@ def ray_address():
 
     with local_ray_head() as address:
         yield address
+
+
+@pytest.fixture(scope="session")
+def office_walk():
+    """(scene, motion, camera, keypoints (T, 12, 3)): the shipped CMU walk in the office, seen by a sampled camera
+    with the default synthetic corruption (seed 2)."""
+    import numpy as np
+
+    from embodied_pose.demo import demo_clip_path
+    from embodied_pose.motion.placement import place_in_scene
+    from embodied_pose.motion.retarget import retarget_file
+    from embodied_pose.observe.synthetic import sample_camera, synthesize
+    from embodied_pose.scene import builtin_scene
+
+    scene = builtin_scene("office")
+    motion = place_in_scene(retarget_file(demo_clip_path()), scene)
+    camera, _ = sample_camera(motion, np.random.default_rng(2), scene)
+    kp = synthesize(motion, camera, scene, seed=2).keypoints.ep12()
+    return scene, motion, camera, kp

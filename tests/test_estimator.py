@@ -5,23 +5,14 @@ import pytest
 
 from embodied_pose.body import joint_positions
 from embodied_pose.camera import Camera
-from embodied_pose.demo import demo_clip_path
 from embodied_pose.estimator import Estimator, EstimatorConfig, EstimatorError, estimate_sequence
 from embodied_pose.metrics import evaluate
-from embodied_pose.motion.placement import place_in_scene
-from embodied_pose.motion.retarget import retarget_file
-from embodied_pose.observe.synthetic import sample_camera, synthesize
 from embodied_pose.result import load_result
-from embodied_pose.scene import builtin_scene
 
 
 @pytest.fixture(scope="module")
-def case():
-    scene = builtin_scene("office")
-    motion = place_in_scene(retarget_file(demo_clip_path()), scene)
-    camera, _ = sample_camera(motion, np.random.default_rng(2), scene)
-    kp = synthesize(motion, camera, scene, seed=2).keypoints.ep12()
-    return scene, motion, camera, kp
+def case(office_walk):
+    return office_walk
 
 
 def test_estimate_sequence_tracks_the_walk_and_physics_is_smoother_than_the_baseline(case):

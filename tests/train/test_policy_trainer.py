@@ -1,0 +1,83 @@
+"""Dynamics-regulated training end to end on a tiny library: rollouts through the estimator, the fit, logs,
+checkpoints and --resume."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import embodied_pose  # noqa: E402
+from embodied_pose.dataset.episodes import EpisodeConfig, generate_episodes  # noqa: E402
+from embodied_pose.dataset.library import MotionLibrary, build_library  # noqa: E402
+from embodied_pose.parallel import ExecutorConfig  # noqa: E402
+from embodied_pose.policy.network import PolicyWeights  # noqa: E402
+from embodied_pose.train.policy_trainer import TrainPolicyConfig, chunk_index, train_policy  # noqa: E402
+from embodied_pose.train.rollouts import RolloutConfig, rollout  # noqa: E402
+from tests.policy.test_learned import random_weights  # noqa: E402
+
+WALK = Path(embodied_pose.__file__).parent / "data" / "mocap" / "cmu_02_01_walk.bvh"
+TINY = TrainPolicyConfig(iterations=1, warmup_episodes=3, warmup_epochs=2, episodes_per_iteration=2, epochs=2,
+                         chunk=12, burn_in=4, batch_size=4,
+                         episodes=EpisodeConfig(frames=24))
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    root = tmp_path_factory.mktemp("mocap")
+    (root / "mine").mkdir()
+    for name in ("anna_walk.bvh", "ben_walk.bvh", "cleo_walk.bvh", "dan_walk.bvh"):
+        shutil.copy(WALK, root / "mine" / name)
+    lib = tmp_path_factory.mktemp("lib")
+    build_library([root / "mine"], lib, executor=ExecutorConfig(workers=1), progress=False)
+    library = MotionLibrary(lib)
+    assert library.clips("train")
+    return library
+
+
+def test_chunks_cover_every_frame_once_with_a_loss():
+    chunks = chunk_index([30, 5, 0], chunk=12, burn_in=4)
+    covered = {0: [], 1: []}
+    for e, start, first in chunks:
+        n = min(start + 12, (30, 5)[e]) - start
+        covered[e].extend(range(start + first, start + n))
+    assert sorted(covered[0]) == list(range(30)) and sorted(covered[1]) == list(range(5))
+
+
+def test_a_rollout_runs_the_estimator_and_labels_the_truth(library):
+    clips = [(e["id"], library.load(e)) for e in library.clips("train")]
+    episode = next(generate_episodes(clips, 1, 0, EpisodeConfig(frames=20)))
+    out = rollout(episode, random_weights(zero_mean=True), 0, RolloutConfig())
+    n = out["frames"]
+    assert 0 < n <= 19 and out["features"].shape == (n, 252) and out["labels"].shape == (n, 75)
+    assert out["occupancy"].shape == (n, 16 ** 3) and out["resets"][0]
+    assert np.all(np.isfinite(out["labels"])) and np.abs(out["labels"]).max() <= 10.0
+    strict = rollout(episode, random_weights(zero_mean=True), 0, replace(RolloutConfig(), deviation_m=0.0))
+    assert strict["frames"] == 1 and strict["stopped"]
+
+
+def test_training_writes_logs_and_weights_and_resumes(library, tmp_path):
+    out = tmp_path / "run"
+    row = train_policy(library, out, TINY, executor=ExecutorConfig(workers=1), progress=False, echo=lambda s: None)
+    assert row["iteration"] == 0 and row["frames"] > 0 and np.isfinite(row["loss_end"])
+    for name in ("log.csv", "checkpoint.pt", "policy.npz", "config.json", "summary.json"):
+        assert (out / name).is_file(), name
+    first = PolicyWeights.load(out / "policy.npz")
+    assert np.any(first.arrays["prim_w2"][:, :75] != 0.0)  # the fit moved the mean layers
+    assert first.arrays["feature_std"].min() > 0.0
+    row = train_policy(library, out, replace(TINY, iterations=2), resume=True, executor=ExecutorConfig(workers=1),
+                       progress=False, echo=lambda s: None)
+    assert row["iteration"] == 1
+    with (out / "log.csv").open() as f:
+        assert [r["iteration"] for r in csv.DictReader(f)] == ["0", "1"]
+    second = PolicyWeights.load(out / "policy.npz")
+    assert second.training["iterations_done"] == 2
+    assert not np.allclose(second.arrays["prim_w2"], first.arrays["prim_w2"])
+    with pytest.raises(ValueError, match="no checkpoint"):
+        train_policy(library, tmp_path / "empty", TINY, resume=True, progress=False, echo=lambda s: None)
