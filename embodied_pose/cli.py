@@ -224,9 +224,9 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from embodied_pose.scene import load_scene
 
     _require_suffix(out, "--out", (".npz",))
-    make_kinematic_policy(kinematic_policy, Body(), 30.0)  # a bad weights file fails before any work
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path)
+    make_kinematic_policy(kinematic_policy, Body(), 30.0, camera)  # a bad weights file fails before any work
     if (seq.width, seq.height) != (camera.width, camera.height):
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
                    f"{camera.width}x{camera.height}")

@@ -173,7 +173,7 @@ class Estimator:
         self.mpg = MultiStepProjectionGradient(body, camera, cfg.mpg, support_height=self.support, pose_prior=prior,
                                                keypoint_format=keypoint_format)
         self.policy = (policy if policy is not None
-                       else make_kinematic_policy(cfg.kinematic_policy, body, self.fps, cfg.policy))
+                       else make_kinematic_policy(cfg.kinematic_policy, body, self.fps, camera, cfg.policy))
         self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
         self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None

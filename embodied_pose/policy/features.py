@@ -8,7 +8,9 @@ with its heading h (the yaw of the pelvis) turned away, so a policy learns one w
 * the MPG's proposal q_t + phi_t relative to q_t: horizontal root step in the heading frame (2), vertical
   step (1), root rotation step rotvec(R_mpg R_t^T) in the heading frame (3), joint steps (69);
 * the state's own motion q_t - q_{t-1} in the same form (75): the simulated body's velocity;
-* the body: (height - 1.7) / 0.15 and segment scales - 1 (25), and the frame time x 30 (1).
+* the body: (height - 1.7) / 0.15 and segment scales - 1 (25), and the frame time x 30 (1);
+* the camera: the unit ray from the camera centre to the pelvis (3) and the camera's up axis (3) in the
+  heading frame, the distance / 5 m (1): where depth is ambiguous, so a policy can learn along which line.
 
 The output is a residual on the MPG's proposal (``RESIDUAL_DIM`` = 75, in units of ``RESIDUAL_SCALE``):
 horizontal root step in the heading frame, vertical step, a root rotation in the heading frame applied on
@@ -23,7 +25,7 @@ import numpy as np
 from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle, matrix_to_axis_angle
 from embodied_pose.body.skeleton import NUM_JOINTS, POSE_DIM, Body
 
-FEATURE_DIM = 1 + 6 + 69 + 75 + 75 + 1 + NUM_JOINTS + 1  # 252
+FEATURE_DIM = 1 + 6 + 69 + 75 + 75 + 1 + NUM_JOINTS + 1 + 7  # 259
 RESIDUAL_DIM = POSE_DIM
 #: the residual's unit per dof: metres for the root translation, radians for rotations
 RESIDUAL_SCALE = np.concatenate([np.full(3, 0.05), np.full(3, 0.05), np.full(69, 0.1)]).astype(np.float32)
@@ -61,18 +63,23 @@ def body_features(body: Body, fps: float) -> np.ndarray:
     return np.concatenate([[(body.height - 1.7) / 0.15], scale - 1.0, [30.0 / fps]])
 
 
-def policy_features(state: np.ndarray, previous_state: np.ndarray, proposal: np.ndarray,
-                    body_part: np.ndarray) -> tuple[np.ndarray, float]:
+def policy_features(state: np.ndarray, previous_state: np.ndarray, proposal: np.ndarray, body_part: np.ndarray,
+                    camera_centre: np.ndarray, camera_up: np.ndarray) -> tuple[np.ndarray, float]:
     """The policy's input for one frame (see the module docstring).
 
     state, previous_state, proposal (75,): q_t, q_{t-1} (q_t itself at a start), q_t + phi_t;
-    body_part (26,) from `body_features`. -> (features (FEATURE_DIM,) float32, heading of q_t (rad))
+    body_part (26,) from `body_features`; camera_centre (3,) world; camera_up (3,) the camera's up axis in
+    the world (-R[1]). -> (features (FEATURE_DIM,) float32, heading of q_t (rad))
     """
     heading = state_heading(state)
-    local = _yaw(-heading) @ axis_angle_to_matrix(state[3:6])
+    yaw_inv = _yaw(-heading)
+    local = yaw_inv @ axis_angle_to_matrix(state[3:6])
+    ray = np.asarray(state[:3], dtype=float) - camera_centre
+    distance = float(np.linalg.norm(ray))
     x = np.concatenate([
         [state[2]], local[:, 0], local[:, 1], state[6:],
         pose_step(proposal, state, heading), pose_step(state, previous_state, heading), body_part,
+        yaw_inv @ (ray / max(distance, 1e-6)), yaw_inv @ camera_up, [distance / 5.0],
     ])
     return x.astype(np.float32), heading
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.body.skeleton import Body
+from embodied_pose.camera import Camera
 from embodied_pose.policy.features import RESIDUAL_CLIP, body_features, compose_target, policy_features
 from embodied_pose.policy.kinematic import KinematicPolicy, ModelBasedPolicy, PolicyConfig
 from embodied_pose.policy.network import PolicyNetwork, PolicyWeights, PolicyWeightsError
@@ -44,10 +45,12 @@ class PolicyRecord:
 class LearnedPolicy:
     """KinematicPolicy of a trained network (see the module docstring)."""
 
-    def __init__(self, weights: PolicyWeights, body: Body, fps: float) -> None:
+    def __init__(self, weights: PolicyWeights, body: Body, fps: float, camera: Camera) -> None:
         self.weights = weights
         self.network = PolicyNetwork(weights)
         self._body_part = body_features(body, fps)
+        self._camera_centre = np.asarray(camera.center, dtype=float)
+        self._camera_up = -np.asarray(camera.R, dtype=float)[1]
         self._previous: np.ndarray | None = None
         self._reset_pending = True
         self.record: list[PolicyRecord] | None = None
@@ -63,7 +66,7 @@ class LearnedPolicy:
         state = np.asarray(state, dtype=float)
         proposal = state + np.asarray(phi, dtype=float)
         previous = state if self._previous is None else self._previous
-        x, heading = policy_features(state, previous, proposal, self._body_part)
+        x, heading = policy_features(state, previous, proposal, self._body_part, self._camera_centre, self._camera_up)
         if self.record is not None:
             occ = None if occupancy is None else np.round(np.asarray(occupancy).reshape(-1) * 255).astype(np.uint8)
             self.record.append(PolicyRecord(x, occ, proposal, heading, self._reset_pending))
@@ -73,7 +76,8 @@ class LearnedPolicy:
         return compose_target(proposal, residual, heading)
 
 
-def make_kinematic_policy(name: str, body: Body, fps: float, config: PolicyConfig | None = None) -> KinematicPolicy:
+def make_kinematic_policy(name: str, body: Body, fps: float, camera: Camera,
+                          config: PolicyConfig | None = None) -> KinematicPolicy:
     """'model-based', 'learned' (the shipped weights) or a weights file path -> the policy.
     Raises PolicyWeightsError (one line) for a file that is not a policy, or 'learned' with none shipped."""
     if name == "model-based":
@@ -87,4 +91,4 @@ def make_kinematic_policy(name: str, body: Body, fps: float, config: PolicyConfi
         path = Path(name)
         if path.suffix != ".npz":
             raise PolicyWeightsError(f"policy {name!r}: not one of {', '.join(POLICY_NAMES)} or a weights .npz file")
-    return LearnedPolicy(PolicyWeights.load(path), body, fps)
+    return LearnedPolicy(PolicyWeights.load(path), body, fps, camera)

@@ -51,8 +51,9 @@ def rollout(episode: Episode, weights: PolicyWeights, seed: int, config: Rollout
     rng = np.random.default_rng(seed)
     body = rollout_body(episode, rng, config)
     fps = float(episode.fps)
-    est = Estimator(episode.camera(), episode.scene(), body, config.estimator, fps=fps,
-                    policy=LearnedPolicy(weights, body, fps))
+    camera = episode.camera()
+    est = Estimator(camera, episode.scene(), body, config.estimator, fps=fps,
+                    policy=LearnedPolicy(weights, body, fps, camera))
     est.policy.record = records = []
     truth_joints = np.asarray(episode.joints, dtype=float)
     truth_pose = np.asarray(episode.pose, dtype=float)

@@ -47,9 +47,12 @@ def test_features_do_not_depend_on_where_the_person_is_or_faces():
     q, prev, prop = _pose(rng), _pose(rng), _pose(rng)
     prev[:3] = q[:3] - [0.03, 0.01, 0.0]
     body = body_features(Body(1.8), 30.0)
-    x, h = policy_features(q, prev, prop, body)
+    centre, up = np.array([4.0, -3.0, 1.5]), np.array([0.0, 0.3, 0.95])
+    x, h = policy_features(q, prev, prop, body, centre, up)
     shift = np.array([3.0, -1.0, 0.0])
-    xt, ht = policy_features(_turned(q, 1.1, shift), _turned(prev, 1.1, shift), _turned(prop, 1.1, shift), body)
+    Rz = axis_angle_to_matrix(np.array([0.0, 0.0, 1.1]))
+    xt, ht = policy_features(_turned(q, 1.1, shift), _turned(prev, 1.1, shift), _turned(prop, 1.1, shift), body,
+                             Rz @ centre + shift, Rz @ up)
     assert x.shape == (FEATURE_DIM,) and np.allclose(x, xt, atol=1e-5)
     assert np.isclose(np.angle(np.exp(1j * (ht - h))), 1.1)
 

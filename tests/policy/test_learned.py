@@ -11,9 +11,12 @@ import pytest
 
 from embodied_pose.atomic_io import write_npz_atomic
 from embodied_pose.body.skeleton import Body
+from embodied_pose.camera import Camera
 from embodied_pose.estimator import Estimator, EstimatorConfig, estimate_sequence
 from embodied_pose.policy.learned import LearnedPolicy, make_kinematic_policy
 from embodied_pose.policy.network import PolicyArchitecture, PolicyNetwork, PolicyWeights, PolicyWeightsError
+
+CAMERA = Camera.look_at(eye=(4.0, 0.0, 1.5), target=(0.0, 0.0, 1.0), fov_deg=60.0, width=1280, height=720)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +73,9 @@ def test_a_truncated_or_foreign_file_is_refused(tmp_path):
     with pytest.raises(PolicyWeightsError, match="cut.npz: not a readable npz"):
         PolicyWeights.load(tmp_path / "cut.npz")
     with pytest.raises(PolicyWeightsError, match="no such policy weights file"):
-        make_kinematic_policy(str(tmp_path / "missing.npz"), Body(), 30.0)
+        make_kinematic_policy(str(tmp_path / "missing.npz"), Body(), 30.0, CAMERA)
     with pytest.raises(PolicyWeightsError, match="not one of model-based, learned"):
-        make_kinematic_policy("fancy", Body(), 30.0)
+        make_kinematic_policy("fancy", Body(), 30.0, CAMERA)
 
 
 def test_an_untrained_network_is_the_model_based_policy_in_the_estimator(walk_setup):
@@ -81,7 +84,7 @@ def test_an_untrained_network_is_the_model_based_policy_in_the_estimator(walk_se
     config = replace(EstimatorConfig(), physics=True)
     base = estimate_sequence(kp[:25], camera, scene, motion.body, fps=motion.fps, config=config, init=motion.pose[0])
     est = Estimator(camera, scene, motion.body, config, fps=motion.fps,
-                    policy=LearnedPolicy(random_weights(zero_mean=True), motion.body, motion.fps))
+                    policy=LearnedPolicy(random_weights(zero_mean=True), motion.body, motion.fps, camera))
     est.reset(motion.pose[0])
     poses = [est.step(kp[t]).pose for t in range(1, 25)]
     assert np.allclose(np.stack(poses), base.pose[1:25], atol=1e-6)
@@ -89,7 +92,7 @@ def test_an_untrained_network_is_the_model_based_policy_in_the_estimator(walk_se
 
 def test_a_trained_network_changes_the_targets_and_records_its_inputs(walk_setup):
     motion, camera, scene, kp = walk_setup
-    policy = LearnedPolicy(random_weights(seed=3), motion.body, motion.fps)
+    policy = LearnedPolicy(random_weights(seed=3), motion.body, motion.fps, camera)
     policy.record = []
     est = Estimator(camera, scene, motion.body, replace(EstimatorConfig(), physics=False), fps=motion.fps,
                     policy=policy)

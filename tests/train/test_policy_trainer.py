@@ -55,7 +55,7 @@ def test_a_rollout_runs_the_estimator_and_labels_the_truth(library):
     episode = next(generate_episodes(clips, 1, 0, EpisodeConfig(frames=20)))
     out = rollout(episode, random_weights(zero_mean=True), 0, RolloutConfig())
     n = out["frames"]
-    assert 0 < n <= 19 and out["features"].shape == (n, 252) and out["labels"].shape == (n, 75)
+    assert 0 < n <= 19 and out["features"].shape == (n, 259) and out["labels"].shape == (n, 75)
     assert out["occupancy"].shape == (n, 16 ** 3) and out["resets"][0]
     assert np.all(np.isfinite(out["labels"])) and np.abs(out["labels"]).max() <= 10.0
     strict = rollout(episode, random_weights(zero_mean=True), 0, replace(RolloutConfig(), deviation_m=0.0))
