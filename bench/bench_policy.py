@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body
 from embodied_pose.dataset.episode_job import clip_weights
 from embodied_pose.dataset.episodes import EpisodeConfig, generate_episodes
@@ -38,19 +39,30 @@ from embodied_pose.metrics import evaluate, format_table
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 
 COLUMNS = ("SR", "A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "foot_skate_mm", "ground_pen_mm",
-           "scene_pen_freq", "scene_pen_mm", "residual_force", "FPS")
+           "scene_pen_freq", "scene_pen_mm", "residual_force", "heading_err_deg", "FPS")
 PER_FRAME = ("A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "foot_skate_mm", "ground_pen_mm",
-             "scene_pen_freq", "scene_pen_mm", "residual_force")
+             "scene_pen_freq", "scene_pen_mm", "residual_force", "heading_err_deg")
 
 
-def methods(policy: str, learned_kinematic: bool) -> dict[str, EstimatorConfig]:
+def methods(policy: str, learned_kinematic: bool, orientation: str | None) -> dict[str, EstimatorConfig]:
     """Row name -> estimator config."""
     base = EstimatorConfig()
     rows = {"learned": replace(base, kinematic_policy=policy), "model-based": base,
             "kinematic": replace(base, physics=False)}
     if learned_kinematic:
         rows["learned kinematic"] = replace(base, kinematic_policy=policy, physics=False)
+    if orientation:
+        rows["model-based + TCN"] = replace(base, root_orientation=orientation)
+        rows["learned + TCN"] = replace(base, kinematic_policy=policy, root_orientation=orientation)
     return rows
+
+
+def heading_error_deg(pred_pose: np.ndarray, true_pose: np.ndarray) -> float:
+    """Mean absolute heading (pelvis yaw) error in degrees over the frames. poses (T, 75)"""
+    ok = np.isfinite(pred_pose).all(axis=1)
+    p = heading_angle(axis_angle_to_matrix(pred_pose[ok, 3:6]))
+    t = heading_angle(axis_angle_to_matrix(true_pose[ok, 3:6]))
+    return float(np.degrees(np.abs(np.angle(np.exp(1j * (p - t))))).mean())
 
 
 def run_episode(shared: dict, item) -> dict:
@@ -67,6 +79,7 @@ def run_episode(shared: dict, item) -> dict:
         m = evaluate(res.joints, truth, fps=episode.fps, body=body, pred_pose=res.pose, scene_sdf=scene,
                      failed=res.failed, residual_force=res.residual_force if config.physics else None)
         m["FPS"] = res.fps
+        m["heading_err_deg"] = heading_error_deg(res.pose, np.asarray(episode.pose, dtype=float))
         out[name] = {k: float(v) for k, v in m.items() if isinstance(v, (int, float, np.floating))}
     return out
 
@@ -101,6 +114,9 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--init", default="auto", choices=("auto", "truth"))
     parser.add_argument("--learned-kinematic", action="store_true")
+    parser.add_argument("--orientation", default=None, help="also rows with this root-orientation TCN ('learned' or a "
+                        "weights .npz) in place of the travel-direction cue")
+    parser.add_argument("--methods", default=None, help="comma-separated rows to run (default: all)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -111,7 +127,9 @@ def main() -> None:
     config = replace(EpisodeConfig(), frames=args.frames)
     episodes = list(generate_episodes(clips, args.count, args.seed, config, library.bodies("train"),
                                       weights=clip_weights(entries, "category")))
-    rows = methods(args.policy, args.learned_kinematic)
+    rows = methods(args.policy, args.learned_kinematic, args.orientation)
+    if args.methods:
+        rows = {k: v for k, v in rows.items() if k in args.methods.split(",")}
     t0 = time.perf_counter()
     results, skipped = [], []
     with ParallelExecutor(ExecutorConfig(workers=args.workers)) as ex, \

@@ -535,6 +535,38 @@ def train_policy_cmd(library: str, out_dir: str, iterations: int, episodes_per_i
     _write_json(json_out, row)
 
 
+@train.command(name="tcn")
+@click.option("--episodes", "episodes_dir", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Episode shards of the train split (`dataset episodes`).")
+@click.option("--validation", "validation_dir", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Episode shards of the validation split.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Run folder: log.csv, checkpoint.pt, tcn.npz.")
+@click.option("--epochs", type=click.IntRange(min=1), default=30, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.pt.")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the last epoch's figures as JSON.")
+def train_tcn_cmd(episodes_dir: str, validation_dir: str, out_dir: str, epochs: int, seed: int, resume: bool,
+                  json_out: str | None) -> None:
+    """Supervised training of the root-orientation TCN on the episodes' 2D keypoints."""
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        raise click.ClickException("training needs PyTorch: pip install 'embodied-pose[train]'") from None
+    from dataclasses import replace
+
+    from embodied_pose.train.tcn_trainer import TrainTCNConfig, train_tcn
+
+    config = replace(TrainTCNConfig(), epochs=epochs, seed=seed)
+    try:
+        row = train_tcn(episodes_dir, validation_dir, out_dir, config, resume=resume, echo=click.echo)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    click.echo(f"{row.get('epoch', -1) + 1} epochs in {out_dir}: tcn.npz, validation heading error median "
+               f"{row.get('val_heading_median_deg', float('nan')):.1f} deg")
+    _write_json(json_out, row)
+
+
 @main.command()
 def info() -> None:
     """Print the conventions, built-in scenes and keypoint formats."""

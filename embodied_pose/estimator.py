@@ -37,6 +37,7 @@ from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
 from embodied_pose.humanoid.qpos import pose_to_qpos, poses_to_qvel
 from embodied_pose.initialisation import InitConfig, auto_initialise
 from embodied_pose.mpg import MPGConfig, MultiStepProjectionGradient
+from embodied_pose.orientation_tcn import make_orientation_cue
 from embodied_pose.policy import KinematicPolicy, PolicyConfig
 from embodied_pose.policy.flat_feet import flat_feet
 from embodied_pose.policy.foot_lock import FootLock, FootLockConfig
@@ -69,6 +70,9 @@ class EstimatorConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
+    # the MPG's root-orientation cue: "travel" (the travel-direction cue, `heading_cue`), "learned" (the shipped
+    # orientation TCN, embodied_pose.orientation_tcn) or a TCN weights file
+    root_orientation: str = "travel"
     # which ankles stand still in the image (embodied_pose.contact_cue): the MPG's floor row and stance
     # anchor and the foot lock leave a moving one free to swing
     contact_cue: ContactCueConfig = field(default_factory=ContactCueConfig)
@@ -174,7 +178,8 @@ class Estimator:
                                                keypoint_format=keypoint_format)
         self.policy = (policy if policy is not None
                        else make_kinematic_policy(cfg.kinematic_policy, body, self.fps, camera, cfg.policy))
-        self.heading_cue = TravelHeadingCue(self.fps, cfg.heading_cue)
+        self.heading_cue = (TravelHeadingCue(self.fps, cfg.heading_cue) if cfg.root_orientation == "travel"
+                            else make_orientation_cue(cfg.root_orientation, camera))
         self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
         self.foot_lock = FootLock(body, self.support, cfg.foot_lock, camera) if cfg.foot_lock.enabled else None
@@ -269,6 +274,7 @@ class Estimator:
             prediction[:3] += self.config.root_velocity_prediction * self._root_step
         root_prior = None if self.root_filter is None else self.root_filter.predict_in_pixels()
         start = q if prediction is None else prediction
+        self.heading_cue.observe(keypoints)
         cue, cue_confidence = self.heading_cue.cue(start[3:6])
         contact = None if self.contact_cue is None else self.contact_cue.update(keypoints)
         mpg = self.mpg.increment(q, keypoints, self.fps, prediction=prediction, root_orientation_cue=cue,

@@ -70,6 +70,9 @@ class TravelHeadingCue:
         """Record this frame's root position (2,) (x, y metres)."""
         self._xy.append(np.asarray(root_xy, dtype=float)[:2].copy())
 
+    def observe(self, keypoints: np.ndarray) -> None:
+        """(The learned cue's hook: this cue reads the root's travel, not the keypoints.)"""
+
     def cue(self, root_aa: np.ndarray) -> tuple[np.ndarray | None, float]:
         """root_aa (3,) current root axis-angle -> (cue (3,) or None, weight in [0, 1])"""
         cfg = self.config
