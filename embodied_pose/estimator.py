@@ -88,8 +88,9 @@ class EstimatorConfig:
     balance_threshold: float = 0.3
     physics_hz: float = 450.0
     # where the MPG descent starts (and its stay prior is centred): 0 = the simulated state q_t (the
-    # paper's choice), 1 = the previous target q~_t; phi is always relative to the simulated state
-    target_continuity: float = 1.0
+    # paper's choice), 1 = the previous target q~_t; phi is always relative to the simulated state. None = the
+    # kinematic policy's own (`KinematicPolicy.target_continuity`: 1 model-based, 0 learned)
+    target_continuity: float | None = None
     # the MPG's start is moved on by this fraction of the last frame's root-target motion (constant velocity)
     root_velocity_prediction: float = 0.0
     # seconds after `reset` that run kinematically (the state is the target) before the simulation starts at
@@ -178,6 +179,8 @@ class Estimator:
                                                keypoint_format=keypoint_format)
         self.policy = (policy if policy is not None
                        else make_kinematic_policy(cfg.kinematic_policy, body, self.fps, camera, cfg.policy))
+        self.target_continuity = float(cfg.target_continuity if cfg.target_continuity is not None
+                                       else self.policy.target_continuity)
         self.heading_cue = (TravelHeadingCue(self.fps, cfg.heading_cue) if cfg.root_orientation == "travel"
                             else make_orientation_cue(cfg.root_orientation, camera))
         self.contact_cue = ContactCue(self.fps, cfg.contact_cue) if cfg.contact_cue.enabled else None
@@ -267,7 +270,7 @@ class Estimator:
             raise EstimatorError("call reset(init_pose) before step()")
         t0 = time.perf_counter()
         q = self._state
-        a = self.config.target_continuity
+        a = self.target_continuity
         prediction = None if a == 0.0 else (1.0 - a) * q + a * self._previous_target
         if self.config.root_velocity_prediction and prediction is not None:
             prediction = prediction.copy()

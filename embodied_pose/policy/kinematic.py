@@ -19,7 +19,11 @@ from embodied_pose.body.skeleton import POSE_DIM
 
 @runtime_checkable
 class KinematicPolicy(Protocol):
-    """step(state (75,) current pose, phi (75,), occupancy (n, n, n)) -> target pose (75,)."""
+    """step(state (75,) current pose, phi (75,), occupancy (n, n, n)) -> target pose (75,);
+    target_continuity: where the estimator starts the MPG for this policy (0 the simulated state, 1 the
+    previous target; `EstimatorConfig.target_continuity`)."""
+
+    target_continuity: float
 
     def reset(self) -> None: ...
 
@@ -47,7 +51,10 @@ class PolicyConfig:
 
 
 class ModelBasedPolicy:
-    """target = state + phi (filtered). Holds only the previous filtered increment."""
+    """target = state + phi (filtered). Holds only the previous filtered increment. The MPG starts at the
+    previous target (measured better for this policy than the simulated state)."""
+
+    target_continuity = 1.0
 
     def __init__(self, config: PolicyConfig | None = None) -> None:
         self.config = config or PolicyConfig()

@@ -43,7 +43,11 @@ class PolicyRecord:
 
 
 class LearnedPolicy:
-    """KinematicPolicy of a trained network (see the module docstring)."""
+    """KinematicPolicy of a trained network (see the module docstring). The MPG starts at the simulated state
+    (the paper's choice): the network's corrections are not fed back through the MPG's start, where the next
+    proposal would carry them and the network add them again."""
+
+    target_continuity = 0.0
 
     def __init__(self, weights: PolicyWeights, body: Body, fps: float, camera: Camera) -> None:
         self.weights = weights

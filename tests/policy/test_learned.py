@@ -81,7 +81,7 @@ def test_a_truncated_or_foreign_file_is_refused(tmp_path):
 def test_an_untrained_network_is_the_model_based_policy_in_the_estimator(walk_setup):
     """The mean layers start at zero: the estimator's whole loop gives the model-based result."""
     motion, camera, scene, kp = walk_setup
-    config = replace(EstimatorConfig(), physics=True)
+    config = replace(EstimatorConfig(), physics=True, target_continuity=0.0)
     base = estimate_sequence(kp[:25], camera, scene, motion.body, fps=motion.fps, config=config, init=motion.pose[0])
     est = Estimator(camera, scene, motion.body, config, fps=motion.fps,
                     policy=LearnedPolicy(random_weights(zero_mean=True), motion.body, motion.fps, camera))
