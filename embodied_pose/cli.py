@@ -208,10 +208,13 @@ def _load_init_pose(path: str) -> np.ndarray:
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
               help="Kinematic policy: 'model-based', 'learned' (the shipped network) or a weights .npz file.")
+@click.option("--orientation", "root_orientation", default="travel", show_default=True,
+              help="Root-orientation cue of the MPG: 'travel' (direction of travel), 'learned' (the shipped TCN) "
+                   "or a TCN weights .npz file.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
 def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None,
-             body_path: str | None, init: str, physics: bool, kinematic_policy: str, out: str,
+             body_path: str | None, init: str, physics: bool, kinematic_policy: str, root_orientation: str, out: str,
              json_out: str | None) -> None:
     """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
     from tqdm import tqdm
@@ -220,6 +223,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimatorConfig, estimate_sequence
     from embodied_pose.observe.keypoint_file import load_keypoints
+    from embodied_pose.orientation_tcn import make_orientation_cue
     from embodied_pose.policy.learned import make_kinematic_policy
     from embodied_pose.scene import load_scene
 
@@ -227,6 +231,8 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path)
     make_kinematic_policy(kinematic_policy, Body(), 30.0, camera)  # a bad weights file fails before any work
+    if root_orientation != "travel":
+        make_orientation_cue(root_orientation, camera)
     if (seq.width, seq.height) != (camera.width, camera.height):
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
                    f"{camera.width}x{camera.height}")
@@ -242,7 +248,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     else:
         body = Body(height, mass)
     with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
-        config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy)
+        config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy, root_orientation=root_orientation)
         result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
                                    config=config, init=init_pose, progress=bar.update,
                                    keypoint_format=seq.format)
@@ -505,13 +511,15 @@ def train() -> None:
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--checkpoint-every", "checkpoint_every_s", type=click.FloatRange(min=1.0), default=300.0,
               show_default=True, help="Seconds between checkpoints.")
+@click.option("--orientation", "root_orientation", default="learned", show_default=True,
+              help="The rollouts' root-orientation cue: 'travel', 'learned' (the shipped TCN) or a TCN .npz.")
 @click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.pt.")
 @click.option("--workers", type=click.IntRange(min=1), help="Parallel rollouts (default: cores or the cluster's CPUs).")
 @click.option("--ray-address", help="Run the rollouts on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the last iteration's figures as JSON.")
 def train_policy_cmd(library: str, out_dir: str, iterations: int, episodes_per_iteration: int, epochs: int, seed: int,
-                     checkpoint_every_s: float, resume: bool, workers: int | None, ray_address: str | None,
-                     json_out: str | None) -> None:
+                     checkpoint_every_s: float, root_orientation: str, resume: bool, workers: int | None,
+                     ray_address: str | None, json_out: str | None) -> None:
     """Dynamics-regulated training of the kinematic policy (the paper's Algorithm 1) on synthetic episodes."""
     try:
         import torch  # noqa: F401
@@ -520,10 +528,13 @@ def train_policy_cmd(library: str, out_dir: str, iterations: int, episodes_per_i
     from dataclasses import replace
 
     from embodied_pose.dataset.library import MotionLibrary
+    from embodied_pose.estimator import EstimatorConfig
     from embodied_pose.train.policy_trainer import TrainPolicyConfig, train_policy
 
-    config = replace(TrainPolicyConfig(), iterations=iterations, episodes_per_iteration=episodes_per_iteration,
-                     epochs=epochs, seed=seed, checkpoint_every_s=checkpoint_every_s)
+    base = TrainPolicyConfig()
+    rollout = replace(base.rollout, estimator=replace(EstimatorConfig(), root_orientation=root_orientation))
+    config = replace(base, iterations=iterations, episodes_per_iteration=episodes_per_iteration,
+                     epochs=epochs, seed=seed, checkpoint_every_s=checkpoint_every_s, rollout=rollout)
     try:
         row = train_policy(MotionLibrary(library), out_dir, config, resume=resume,
                            executor=_executor_config(workers, ray_address), echo=click.echo)

@@ -129,3 +129,13 @@ def test_estimate_command_writes_a_result(walk_npz, tmp_path):
     assert metrics["A-MPJPE"] < 400 and metrics["FPS"] > 0
     bad = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera", str(kp_path), "--out", str(out)])
     assert bad.exit_code != 0 and "Traceback" not in bad.output
+    np.savez(tmp_path / "not_a_policy.npz", format=np.array("something"))
+    for option in ("--policy", "--orientation"):
+        wrong = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera",
+                                     str(tmp_path / "kp.camera.json"), option, str(tmp_path / "not_a_policy.npz"),
+                                     "--out", str(tmp_path / "x.npz")])
+        assert wrong.exit_code == 1 and "not_a_policy.npz: field 'format'" in wrong.output, wrong.output
+        assert len(wrong.output.strip().splitlines()) == 1 and not (tmp_path / "x.npz").exists()
+    tcn = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera", str(tmp_path / "kp.camera.json"),
+                               "--scene", "office", "--orientation", "learned", "--out", str(tmp_path / "tcn.npz")])
+    assert tcn.exit_code == 0, tcn.output
