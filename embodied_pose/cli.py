@@ -223,16 +223,15 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimatorConfig, estimate_sequence
     from embodied_pose.observe.keypoint_file import load_keypoints
-    from embodied_pose.orientation_tcn import make_orientation_cue
-    from embodied_pose.policy.learned import make_kinematic_policy
+    from embodied_pose.orientation_tcn import check_orientation_name
+    from embodied_pose.policy.learned import check_policy_name
     from embodied_pose.scene import load_scene
 
     _require_suffix(out, "--out", (".npz",))
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path)
-    make_kinematic_policy(kinematic_policy, Body(), 30.0, camera)  # a bad weights file fails before any work
-    if root_orientation != "travel":
-        make_orientation_cue(root_orientation, camera)
+    check_policy_name(kinematic_policy)  # a bad weights file fails before any work
+    check_orientation_name(root_orientation)
     if (seq.width, seq.height) != (camera.width, camera.height):
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
                    f"{camera.width}x{camera.height}")
@@ -288,20 +287,24 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 @click.option("--fov", "fov_deg", type=float, help="Horizontal field of view in degrees for --camera auto.")
 @click.option("--physics/--no-physics", default=True, show_default=True,
               help="--no-physics runs the kinematic-only baseline.")
+@click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
+              help="Kinematic policy: 'model-based', 'learned' or a weights .npz file.")
+@click.option("--orientation", "root_orientation", default="travel", show_default=True,
+              help="Root-orientation cue: 'travel', 'learned' (the shipped TCN) or a TCN weights .npz file.")
 @click.option("--renders/--no-renders", default=True, show_default=True, help="Write overlay.mp4 and scene.mp4.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Output folder.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Also write the run summary as JSON here.")
 def run(video: str, camera: str, camera_name: str | None, scene: str, height: float, mass: float | None,
         person: str | None,
-        fps: float | None, focal_px: float | None, fov_deg: float | None, physics: bool, renders: bool,
-        out_dir: str, json_out: str | None) -> None:
+        fps: float | None, focal_px: float | None, fov_deg: float | None, physics: bool, kinematic_policy: str,
+        root_orientation: str, renders: bool, out_dir: str, json_out: str | None) -> None:
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
     plots, metrics and report.html in --out."""
     from embodied_pose.run import RunOptions, run_video
 
     options = RunOptions(camera=camera, camera_name=camera_name, scene=scene, height=height, mass=mass,
                          person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg, physics=physics,
-                         renders=renders)
+                         kinematic_policy=kinematic_policy, root_orientation=root_orientation, renders=renders)
     summary = run_video(video, out_dir, options, echo=click.echo)
     for note in summary.notes:
         click.echo(f"note: {note}")

@@ -237,9 +237,19 @@ class LearnedOrientationCue:
         return (None, 0.0) if self._prediction is None else (self._prediction, 1.0)
 
 
-def make_orientation_cue(name: str, camera: Camera) -> LearnedOrientationCue:
-    """'learned' (the shipped weights) or a weights file -> the cue; one-line errors otherwise."""
+def _tcn_weights_of(name: str) -> TCNWeights:
     path = shipped_tcn_path() if name == "learned" else Path(name)
     if name == "learned" and not path.is_file():
         raise OrientationWeightsError(f"{path}: this installation ships no orientation TCN; use --orientation travel")
-    return LearnedOrientationCue(TCNWeights.load(path), camera)
+    return TCNWeights.load(path)
+
+
+def check_orientation_name(name: str) -> None:
+    """Raise OrientationWeightsError (one line) unless `name` is 'travel', 'learned' or a readable TCN file."""
+    if name != "travel":
+        _tcn_weights_of(name)
+
+
+def make_orientation_cue(name: str, camera: Camera) -> LearnedOrientationCue:
+    """'learned' (the shipped weights) or a weights file -> the cue; one-line errors otherwise."""
+    return LearnedOrientationCue(_tcn_weights_of(name), camera)

@@ -27,6 +27,8 @@ from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
 from embodied_pose.observe.keypoint_file import KeypointSequence
+from embodied_pose.orientation_tcn import check_orientation_name
+from embodied_pose.policy.learned import check_policy_name
 from embodied_pose.scene import Scene, load_scene
 
 # Fewer frames than this and a run has nothing to estimate.
@@ -44,7 +46,8 @@ class RunOptions:
     """Settings of one `run`. camera: a camera file or "auto"; camera_name: which camera of a file that
     holds several; scene: a scene file or built-in name; height (m) and mass (kg) of the person;
     focal_px / fov_deg: intrinsics for the auto camera; person: (x, y) pixel near the person to follow;
-    fps: override the video's frame rate; renders: write overlay.mp4 and scene.mp4. Checked on creation."""
+    fps: override the video's frame rate; kinematic_policy / root_orientation: as `EstimatorConfig`'s;
+    renders: write overlay.mp4 and scene.mp4. Checked on creation."""
 
     camera: str = "auto"
     camera_name: str | None = None
@@ -56,11 +59,15 @@ class RunOptions:
     focal_px: float | None = None
     fov_deg: float | None = None
     physics: bool = True
+    kinematic_policy: str = "model-based"
+    root_orientation: str = "travel"
     renders: bool = True
     plots: bool = True
     progress: bool = True
 
     def __post_init__(self) -> None:
+        check_policy_name(self.kinematic_policy)  # a bad weights file fails before the detector runs
+        check_orientation_name(self.root_orientation)
         if not 1.0 <= self.height <= 2.5:
             raise RunError(f"--height must be between 1.0 and 2.5 m, got {self.height}")
         if self.mass is not None and not 20.0 <= self.mass <= 300.0:
@@ -240,8 +247,10 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
 
     start = time.perf_counter()
     with _bar(opts.progress, len(kp), "estimate") as bar:
-        result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=EstimatorConfig(physics=opts.physics),
-                                   init="auto", progress=bar.update, keypoint_format=seq.format)
+        config = EstimatorConfig(physics=opts.physics, kinematic_policy=opts.kinematic_policy,
+                                 root_orientation=opts.root_orientation)
+        result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=config, init="auto",
+                                   progress=bar.update, keypoint_format=seq.format)
     seconds["estimate"] = time.perf_counter() - start
     result.save(out / "result.npz")
     files["result"] = "result.npz"

@@ -80,12 +80,10 @@ class LearnedPolicy:
         return compose_target(proposal, residual, heading)
 
 
-def make_kinematic_policy(name: str, body: Body, fps: float, camera: Camera,
-                          config: PolicyConfig | None = None) -> KinematicPolicy:
-    """'model-based', 'learned' (the shipped weights) or a weights file path -> the policy.
-    Raises PolicyWeightsError (one line) for a file that is not a policy, or 'learned' with none shipped."""
+def _weights_of(name: str) -> PolicyWeights | None:
+    """None for 'model-based', else the checked weights 'learned' or a path names (PolicyWeightsError otherwise)."""
     if name == "model-based":
-        return ModelBasedPolicy(config)
+        return None
     if name == "learned":
         path = shipped_weights_path()
         if not path.is_file():
@@ -95,4 +93,17 @@ def make_kinematic_policy(name: str, body: Body, fps: float, camera: Camera,
         path = Path(name)
         if path.suffix != ".npz":
             raise PolicyWeightsError(f"policy {name!r}: not one of {', '.join(POLICY_NAMES)} or a weights .npz file")
-    return LearnedPolicy(PolicyWeights.load(path), body, fps, camera)
+    return PolicyWeights.load(path)
+
+
+def check_policy_name(name: str) -> None:
+    """Raise PolicyWeightsError (one line) unless `name` is a policy `make_kinematic_policy` can make."""
+    _weights_of(name)
+
+
+def make_kinematic_policy(name: str, body: Body, fps: float, camera: Camera,
+                          config: PolicyConfig | None = None) -> KinematicPolicy:
+    """'model-based', 'learned' (the shipped weights) or a weights file path -> the policy.
+    Raises PolicyWeightsError (one line) for a file that is not a policy, or 'learned' with none shipped."""
+    weights = _weights_of(name)
+    return ModelBasedPolicy(config) if weights is None else LearnedPolicy(weights, body, fps, camera)
