@@ -226,6 +226,10 @@ def main() -> None:
     parser.add_argument("--swing-max-lift", type=float, default=SwingClearanceConfig().max_lift)
     parser.add_argument("--swing-min-distance", type=float, default=SwingClearanceConfig().min_distance)
     parser.add_argument("--no-heading-cue", action="store_true", help="switch off the travel-direction heading cue")
+    parser.add_argument("--orientation", default=EstimatorConfig().root_orientation,
+                        help="root-orientation cue: travel, learned (the shipped TCN) or a TCN .npz")
+    parser.add_argument("--policy", default=EstimatorConfig().kinematic_policy,
+                        help="kinematic policy: model-based, learned or a weights .npz")
     parser.add_argument("--flat-floor", action="store_true",
                         help="no terrain boxes under raised stances (subject 03 then floats over a flat floor)")
     parser.add_argument("--clips", default="", help="comma-separated clip name prefixes to keep (e.g. 07_)")
@@ -251,7 +255,8 @@ def main() -> None:
                            contact_cue=ContactCueConfig(enabled=not args.no_contact_cue, still_speed=args.still_speed),
                            init_with_prior=args.init_with_prior,
                            init=InitConfig(place_without_arms=not args.init_with_arms),
-                           root_velocity_prediction=args.root_velocity)
+                           root_velocity_prediction=args.root_velocity, root_orientation=args.orientation,
+                           kinematic_policy=args.policy)
     if not (args.speed or args.accuracy):
         args.speed = args.accuracy = True
     figures = {}
