@@ -208,7 +208,7 @@ def _load_init_pose(path: str) -> np.ndarray:
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
               help="Kinematic policy: 'model-based', 'learned' (the shipped network) or a weights .npz file.")
-@click.option("--orientation", "root_orientation", default="travel", show_default=True,
+@click.option("--orientation", "root_orientation", default="learned", show_default=True,
               help="Root-orientation cue of the MPG: 'travel' (direction of travel), 'learned' (the shipped TCN) "
                    "or a TCN weights .npz file.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
@@ -289,7 +289,7 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
               help="Kinematic policy: 'model-based', 'learned' or a weights .npz file.")
-@click.option("--orientation", "root_orientation", default="travel", show_default=True,
+@click.option("--orientation", "root_orientation", default="learned", show_default=True,
               help="Root-orientation cue: 'travel', 'learned' (the shipped TCN) or a TCN weights .npz file.")
 @click.option("--renders/--no-renders", default=True, show_default=True, help="Write overlay.mp4 and scene.mp4.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Output folder.")

@@ -70,9 +70,9 @@ class EstimatorConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
-    # the MPG's root-orientation cue: "travel" (the travel-direction cue, `heading_cue`), "learned" (the shipped
-    # orientation TCN, embodied_pose.orientation_tcn) or a TCN weights file
-    root_orientation: str = "travel"
+    # the MPG's root-orientation cue: "learned" (the shipped orientation TCN, embodied_pose.orientation_tcn), a
+    # TCN weights file, or "travel" (the travel-direction cue, `heading_cue`); bench/RESULTS.md: the TCN
+    root_orientation: str = "learned"
     # which ankles stand still in the image (embodied_pose.contact_cue): the MPG's floor row and stance
     # anchor and the foot lock leave a moving one free to swing
     contact_cue: ContactCueConfig = field(default_factory=ContactCueConfig)

@@ -60,7 +60,7 @@ class RunOptions:
     fov_deg: float | None = None
     physics: bool = True
     kinematic_policy: str = "model-based"
-    root_orientation: str = "travel"
+    root_orientation: str = "learned"
     renders: bool = True
     plots: bool = True
     progress: bool = True
