@@ -8,13 +8,14 @@ episodes run through the estimator with the current policy (`train.rollouts`, in
 on Ray); (2) their frames join the memory (all frames so far, the oldest dropped beyond `memory_frames`: the
 states every policy so far has visited, as in DAgger); (3) the policy is fitted for `epochs` epochs to the new
 frames plus `replay_ratio` times as many drawn from the rest of the memory. The fit is L1 on the residual
-towards the ground truth over chunks of `chunk` frames whose first `burn_in` frames only warm the GRU up (a
-chunk that starts an episode has no burn-in).
+towards the ground truth plus L1 on its frame-to-frame change (`policy_loss`), over chunks of `chunk`
+frames whose first `burn_in` frames only warm the GRU up (a chunk that starts an episode has no burn-in).
 
 Written to the run folder: ``log.csv`` (one row per iteration), TensorBoard events (``tb/``, when the
 ``tensorboard`` package is installed), ``checkpoint.pt`` (model, optimiser, iteration, random states;
-every `checkpoint_every_s` and at the end; ``--resume`` continues from it with an empty memory: the next
-iterations' own frames refill it), ``policy.npz`` (the numpy weights of the last checkpoint, what the
+every `checkpoint_every_s` and at the end; ``--resume`` continues from it: its first iteration refills the
+memory with `warmup_episodes` episodes of the current policy and fits them as the warm start does),
+``policy.npz`` (the numpy weights of the last checkpoint, what the
 estimator runs) and ``config.json``.
 """
 
@@ -61,6 +62,7 @@ class TrainPolicyConfig:
     burn_in: int = 16
     batch_size: int = 16
     learning_rate: float = 3e-4
+    velocity_weight: float = 1.0
     grad_clip: float = 1.0
     min_feature_std: float = 1e-2
     seed: int = 0
@@ -133,6 +135,18 @@ def masked_l1(pred: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor) -> t
     return (per_frame * mask).sum() / mask.sum().clamp(min=1.0)
 
 
+def policy_loss(pred: torch.Tensor, labels: torch.Tensor, mask: torch.Tensor, resets: torch.Tensor,
+                velocity_weight: float) -> torch.Tensor:
+    """L1 to the labels plus `velocity_weight` x L1 of their frame-to-frame changes (pairs of masked frames
+    without a reset between): the label's change is the truth's motion minus the proposal's, so this term asks
+    for targets that move as the truth does (their acceleration error), which the per-frame term leaves free."""
+    loss = masked_l1(pred, labels, mask)
+    if velocity_weight > 0.0 and pred.shape[1] > 1:
+        pair = mask[:, 1:] * mask[:, :-1] * (~resets[:, 1:]).to(mask.dtype)
+        loss = loss + velocity_weight * masked_l1(pred[:, 1:] - pred[:, :-1], labels[:, 1:] - labels[:, :-1], pair)
+    return loss
+
+
 def fit_memory(model: PolicyModel, optimiser: torch.optim.Optimizer, memory: list[dict], config: TrainPolicyConfig,
                rng: np.random.Generator, epochs: int) -> tuple[float, float]:
     """`epochs` epochs over the episodes' chunks. -> (mean loss of the first epoch, of the last)"""
@@ -145,7 +159,7 @@ def fit_memory(model: PolicyModel, optimiser: torch.optim.Optimizer, memory: lis
         for s in range(0, len(order), config.batch_size):
             batch = batch_of(memory, [chunks[i] for i in order[s:s + config.batch_size]], config.chunk)
             pred, _ = model(batch["x"], batch["occupancy"], batch["resets"])
-            loss = masked_l1(pred, batch["labels"], batch["mask"])
+            loss = policy_loss(pred, batch["labels"], batch["mask"], batch["resets"], config.velocity_weight)
             optimiser.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
@@ -267,7 +281,8 @@ def train_policy(library: MotionLibrary, out: str | Path, config: TrainPolicyCon
                 # 1. rollouts with the current policy (iteration 0: the untrained, model-based one)
                 t0 = time.perf_counter()
                 warmup = iteration == 0
-                count = config.warmup_episodes if warmup else config.episodes_per_iteration
+                refill = resume and iteration == start_iteration  # a resumed run's memory starts empty
+                count = config.warmup_episodes if warmup or refill else config.episodes_per_iteration
                 first = 0 if warmup else config.warmup_episodes + (iteration - 1) * config.episodes_per_iteration
                 episodes = list(generate_episodes(clips, count, config.seed, config.episodes, bodies,
                                                   weights=weights, first_index=first))
@@ -294,9 +309,9 @@ def train_policy(library: MotionLibrary, out: str | Path, config: TrainPolicyCon
                     model.feature_std.copy_(torch.as_tensor(std, dtype=torch.float32))
                 # 2. supervised L1 on the new frames and a replay of older ones
                 t1 = time.perf_counter()
-                fit = new if warmup else with_replay(new, older, config.replay_ratio, rng)
+                fit = new if warmup or refill else with_replay(new, older, config.replay_ratio, rng)
                 loss_start, loss_end = fit_memory(model, optimiser, fit, config, rng,
-                                                  config.warmup_epochs if warmup else config.epochs)
+                                                  config.warmup_epochs if warmup or refill else config.epochs)
                 train_s = time.perf_counter() - t1
                 frames = sum(r["frames"] for r in results)
                 lengths = sum(r["length"] for r in results)

@@ -81,3 +81,20 @@ def test_training_writes_logs_and_weights_and_resumes(library, tmp_path):
     assert not np.allclose(second.arrays["prim_w2"], first.arrays["prim_w2"])
     with pytest.raises(ValueError, match="no checkpoint"):
         train_policy(library, tmp_path / "empty", TINY, resume=True, progress=False, echo=lambda s: None)
+
+
+def test_the_velocity_term_counts_only_pairs_without_a_reset():
+    import torch
+
+    from embodied_pose.train.policy_trainer import policy_loss
+
+    labels = torch.zeros(1, 3, 75)
+    pred = torch.zeros(1, 3, 75)
+    pred[0, 2] = 1.0  # frame 2 off by one everywhere: per-frame L1 1/3, the change 1 -> 2 off by one
+    mask = torch.ones(1, 3)
+    no_reset = torch.zeros(1, 3, dtype=torch.bool)
+    assert float(policy_loss(pred, labels, mask, no_reset, 0.0)) == pytest.approx(1 / 3)
+    assert float(policy_loss(pred, labels, mask, no_reset, 1.0)) == pytest.approx(1 / 3 + 1 / 2)
+    reset = no_reset.clone()
+    reset[0, 2] = True  # the GRU restarted at frame 2: that change is no motion
+    assert float(policy_loss(pred, labels, mask, reset, 1.0)) == pytest.approx(1 / 3)
