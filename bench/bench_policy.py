@@ -108,7 +108,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--library", required=True, type=Path)
     parser.add_argument("--policy", default="learned", help="'learned' or a weights .npz")
-    parser.add_argument("--split", default="validation", choices=("validation", "test"))
+    parser.add_argument("--split", default="validation", choices=("validation", "test", "train"),
+                        help="train: new episodes of the train clips (for choosing between runs, not for reporting)")
     parser.add_argument("--count", type=int, default=48)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--frames", type=int, default=150)

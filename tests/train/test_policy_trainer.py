@@ -98,3 +98,11 @@ def test_the_velocity_term_counts_only_pairs_without_a_reset():
     reset = no_reset.clone()
     reset[0, 2] = True  # the GRU restarted at frame 2: that change is no motion
     assert float(policy_loss(pred, labels, mask, reset, 1.0)) == pytest.approx(1 / 3)
+
+
+def test_rollouts_run_on_a_ray_cluster(library, tmp_path, ray_address):
+    config = replace(TINY, warmup_episodes=2)
+    row = train_policy(library, tmp_path / "ray", config, executor=ExecutorConfig(workers=2, ray_address=ray_address),
+                       progress=False, echo=lambda s: None)
+    assert row["episodes"] == 2 and row["frames"] > 0
+    assert PolicyWeights.load(tmp_path / "ray" / "policy.npz").training["iterations_done"] == 1
