@@ -29,6 +29,7 @@ import numpy as np
 from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.rotations import matrix_to_axis_angle
 from embodied_pose.camera import Camera
+from embodied_pose.weights_file import check_header, checked_arrays, read_npz
 
 FORMAT = "embodied-pose-orientation-tcn"
 VERSION = 1
@@ -132,25 +133,12 @@ class TCNWeights:
     @classmethod
     def load(cls, path: str | Path) -> TCNWeights:
         """Read and check; raises OrientationWeightsError with one line naming the file and field."""
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                content = {k: data[k] for k in data.files}
-        except FileNotFoundError:
-            raise OrientationWeightsError(f"{path}: no such orientation TCN weights file") from None
-        except Exception as exc:  # noqa: BLE001 (any unreadable file gets the same one line)
-            raise OrientationWeightsError(f"{path}: not a readable npz weights file ({type(exc).__name__})") from None
-        return cls.from_arrays(content, str(path))
+        return cls.from_arrays(read_npz(path, "orientation TCN", OrientationWeightsError), str(path))
 
     @classmethod
     def from_arrays(cls, content: dict[str, np.ndarray], source: str = "<weights>") -> TCNWeights:
         """Check the arrays of a weights file (see `load`)."""
-        fmt = str(content.get("format", ""))
-        if fmt != FORMAT:
-            raise OrientationWeightsError(f"{source}: field 'format' is {fmt!r}, not {FORMAT!r}")
-        if int(content.get("version", -1)) != VERSION:
-            raise OrientationWeightsError(f"{source}: field 'version' is {int(content.get('version', -1))}, "
-                                          f"this code reads version {VERSION}")
+        check_header(content, source, FORMAT, VERSION, OrientationWeightsError)
         try:
             d = json.loads(str(content["architecture"]))
             arch = TCNArchitecture(**{**d, "dilations": tuple(d.get("dilations", ()))})
@@ -159,14 +147,7 @@ class TCNWeights:
         if arch.input_dim != INPUT_DIM or arch.keypoints != "ep12":
             raise OrientationWeightsError(f"{source}: field 'architecture' is for {arch.input_dim} inputs of "
                                           f"{arch.keypoints!r} keypoints, this code gives {INPUT_DIM} of 'ep12'")
-        arrays = {}
-        for name, shape in arch.array_shapes().items():
-            a = content.get(name)
-            if a is None:
-                raise OrientationWeightsError(f"{source}: field {name!r} is missing")
-            if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
-                raise OrientationWeightsError(f"{source}: field {name!r} is not a finite {shape} float array")
-            arrays[name] = np.asarray(a, dtype=np.float32)
+        arrays = checked_arrays(content, arch.array_shapes(), source, OrientationWeightsError)
         training = json.loads(str(content["training"])) if "training" in content else {}
         return cls(arch, arrays, training)
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.policy.features import FEATURE_DIM, RESIDUAL_DIM
+from embodied_pose.weights_file import check_header, checked_arrays, read_npz
 
 FORMAT = "embodied-pose-policy"
 VERSION = 1
@@ -74,25 +75,12 @@ class PolicyWeights:
     @classmethod
     def load(cls, path: str | Path) -> PolicyWeights:
         """Read and check a weights file; raises PolicyWeightsError with one line naming the file and field."""
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                content = {k: data[k] for k in data.files}
-        except FileNotFoundError:
-            raise PolicyWeightsError(f"{path}: no such policy weights file") from None
-        except Exception as exc:  # noqa: BLE001 (any unreadable file gets the same one line)
-            raise PolicyWeightsError(f"{path}: not a readable npz policy weights file ({type(exc).__name__})") from None
-        return cls.from_arrays(content, str(path))
+        return cls.from_arrays(read_npz(path, "policy", PolicyWeightsError), str(path))
 
     @classmethod
     def from_arrays(cls, content: dict[str, np.ndarray], source: str = "<weights>") -> PolicyWeights:
         """Check the arrays of a weights file (see `load`)."""
-        fmt = str(content.get("format", ""))
-        if fmt != FORMAT:
-            raise PolicyWeightsError(f"{source}: field 'format' is {fmt!r}, not {FORMAT!r} (not a policy weights file)")
-        version = int(content.get("version", -1))
-        if version != VERSION:
-            raise PolicyWeightsError(f"{source}: field 'version' is {version}, this code reads version {VERSION}")
+        check_header(content, source, FORMAT, VERSION, PolicyWeightsError)
         try:
             arch_dict = json.loads(str(content["architecture"]))
             architecture = PolicyArchitecture(**arch_dict)
@@ -104,17 +92,7 @@ class PolicyWeights:
                 raise PolicyWeightsError(
                     f"{source}: field 'architecture.{name}' is {getattr(architecture, name)!r}, this code's policy "
                     f"uses {getattr(expected, name)!r} (weights made for another feature or keypoint set)")
-        arrays = {}
-        for name, shape in architecture.array_shapes().items():
-            if name not in content:
-                raise PolicyWeightsError(f"{source}: field {name!r} is missing")
-            a = np.asarray(content[name])
-            if a.shape != shape:
-                raise PolicyWeightsError(
-                    f"{source}: field {name!r} has shape {a.shape}, the architecture needs {shape}")
-            if a.dtype.kind != "f" or not np.all(np.isfinite(a)):
-                raise PolicyWeightsError(f"{source}: field {name!r} is not finite floating point")
-            arrays[name] = a.astype(np.float32)
+        arrays = checked_arrays(content, architecture.array_shapes(), source, PolicyWeightsError)
         if np.any(arrays["feature_std"] <= 0):
             raise PolicyWeightsError(f"{source}: field 'feature_std' has entries <= 0")
         try:
