@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.body.keypoints import keypoints_present
-from embodied_pose.body.rotations import matrix_to_axis_angle
+from embodied_pose.body.rotations import rotvec_of
 from embodied_pose.camera import Camera
 from embodied_pose.weights_file import check_header, checked_arrays, read_npz
 
@@ -53,16 +53,23 @@ def _yaw(angle: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def view_features(keypoints: np.ndarray, camera: Camera, min_confidence: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+def ray_matrix(camera: Camera) -> np.ndarray:
+    """(3, 3) M with world ray directions = (u, v, 1) @ M, i.e. M = K^-T R (R^T K^-1 as a right product)."""
+    return np.linalg.inv(camera.K).T @ camera.R
+
+
+def view_features(keypoints: np.ndarray, camera: Camera, min_confidence: float = 0.1,
+                  rays_of: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The camera-normalised input of frames of keypoints (see the module docstring).
 
-    keypoints (T, 12, 3) pixels + confidence (NaN or confidence < min_confidence: missing); camera.
-    -> (features (T, 38) float32, view yaw (T,) rad; NaN yaw and zero features where < 2 points are seen)
+    keypoints (T, 12, 3) pixels + confidence (NaN or confidence < min_confidence: missing); camera; rays_of:
+    `ray_matrix(camera)` when already known. -> (features (T, 38) float32, view yaw (T,) rad; NaN yaw and zero
+    features where < 2 points are seen)
     """
     kp = np.asarray(keypoints, dtype=float).reshape(-1, 12, 3)
     seen = keypoints_present(kp, min_confidence)  # (T, 12)
     uv1 = np.concatenate([np.nan_to_num(kp[..., :2]), np.ones(kp.shape[:2] + (1,))], axis=-1)
-    rays = uv1 @ np.linalg.inv(camera.K).T @ camera.R  # world directions (T, 12, 3): R^T K^-1 uv1
+    rays = uv1 @ (ray_matrix(camera) if rays_of is None else rays_of)  # world directions (T, 12, 3)
     rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
     count = seen.sum(axis=1)
     mean = np.where(count[:, None] > 0, (rays * seen[..., None]).sum(1) / np.maximum(count, 1)[:, None], np.nan)
@@ -192,6 +199,7 @@ class LearnedOrientationCue:
     def __init__(self, weights: TCNWeights, camera: Camera, min_visible: int = 6) -> None:
         self.network = OrientationTCN(weights)
         self.camera = camera
+        self._rays_of = ray_matrix(camera)
         self.min_visible = min_visible
         self._prediction: np.ndarray | None = None
 
@@ -205,13 +213,13 @@ class LearnedOrientationCue:
 
     def observe(self, keypoints: np.ndarray) -> None:
         """Feed the newest frame's keypoints (12, 3)."""
-        feats, yaw = view_features(np.asarray(keypoints, dtype=float)[None], self.camera)
+        kp = np.asarray(keypoints, dtype=float)
+        feats, yaw = view_features(kp[None], self.camera, rays_of=self._rays_of)
         six = self.network.step(feats[0])
-        seen = int(keypoints_present(np.asarray(keypoints, dtype=float)).sum())
-        if not np.isfinite(yaw[0]) or seen < self.min_visible:
+        if not np.isfinite(yaw[0]) or int(keypoints_present(kp).sum()) < self.min_visible:
             self._prediction = None
             return
-        self._prediction = matrix_to_axis_angle(_yaw(yaw[0]) @ rotation_from_6d(six.astype(float)))
+        self._prediction = rotvec_of(_yaw(yaw[0]) @ rotation_from_6d(six.astype(float)))
 
     def cue(self, root_aa: np.ndarray) -> tuple[np.ndarray | None, float]:
         """root_aa (unused) -> (the predicted root axis-angle (3,) or None, weight)"""

@@ -7,6 +7,8 @@ in the package where these conversions are written.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _SMALL_ANGLE = 1e-6
@@ -224,3 +226,30 @@ def heading_angle(R: np.ndarray, forward_axis: int = 0) -> np.ndarray:
     """
     f = np.asarray(R, dtype=float)[..., :, forward_axis]
     return np.arctan2(f[..., 1], f[..., 0])
+
+
+def rotation_of(aa: np.ndarray) -> np.ndarray:
+    """`axis_angle_to_matrix` of one axis-angle (3,) -> (3, 3), ~20x cheaper per call than the batched one
+    (the learned networks' per-frame features run several)."""
+    x, y, z = float(aa[0]), float(aa[1]), float(aa[2])
+    theta = math.sqrt(x * x + y * y + z * z)
+    if theta < 1e-8:
+        return np.array([[1.0, -z, y], [z, 1.0, -x], [-y, x, 1.0]])
+    s, c = math.sin(theta) / theta, (1.0 - math.cos(theta)) / (theta * theta)
+    return np.array([
+        [1.0 - c * (y * y + z * z), c * x * y - s * z, c * x * z + s * y],
+        [c * x * y + s * z, 1.0 - c * (x * x + z * z), c * y * z - s * x],
+        [c * x * z - s * y, c * y * z + s * x, 1.0 - c * (x * x + y * y)],
+    ])
+
+
+def rotvec_of(R: np.ndarray) -> np.ndarray:
+    """Axis-angle (3,) of one rotation (3, 3), angle in [0, pi] (`matrix_to_axis_angle` for one matrix)."""
+    cos = max(-1.0, min(1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = math.acos(cos)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-6:
+        return 0.5 * v
+    if theta > math.pi - 1e-3:  # near pi the skew part vanishes: take the axis from the symmetric part
+        return matrix_to_axis_angle(R)
+    return v * (theta / (2.0 * math.sin(theta)))

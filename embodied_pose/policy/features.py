@@ -20,9 +20,11 @@ inverse (the training label of a ground-truth pose). A zero residual is the mode
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle, matrix_to_axis_angle
+from embodied_pose.body.rotations import rotation_of, rotvec_of
 from embodied_pose.body.skeleton import NUM_JOINTS, POSE_DIM, Body
 
 FEATURE_DIM = 1 + 6 + 69 + 75 + 75 + 1 + NUM_JOINTS + 1 + 7  # 259
@@ -42,7 +44,8 @@ def _yaw(heading: float) -> np.ndarray:
 
 def state_heading(state: np.ndarray) -> float:
     """Heading (rad) of a pose's pelvis. state (75,)"""
-    return float(heading_angle(axis_angle_to_matrix(np.asarray(state[3:6], dtype=float))))
+    R = rotation_of(state[3:6])
+    return math.atan2(R[1, 0], R[0, 0])
 
 
 def pose_step(later: np.ndarray, earlier: np.ndarray, heading: float) -> np.ndarray:
@@ -51,8 +54,8 @@ def pose_step(later: np.ndarray, earlier: np.ndarray, heading: float) -> np.ndar
     yaw_inv = _yaw(-heading)
     out = np.empty(POSE_DIM)
     out[:3] = yaw_inv @ (later[:3] - earlier[:3])
-    rel = axis_angle_to_matrix(later[3:6]) @ axis_angle_to_matrix(earlier[3:6]).T
-    out[3:6] = yaw_inv @ matrix_to_axis_angle(rel)
+    rel = rotation_of(later[3:6]) @ rotation_of(earlier[3:6]).T
+    out[3:6] = yaw_inv @ rotvec_of(rel)
     out[6:] = later[6:] - earlier[6:]
     return out
 
@@ -73,7 +76,7 @@ def policy_features(state: np.ndarray, previous_state: np.ndarray, proposal: np.
     """
     heading = state_heading(state)
     yaw_inv = _yaw(-heading)
-    local = yaw_inv @ axis_angle_to_matrix(state[3:6])
+    local = yaw_inv @ rotation_of(state[3:6])
     ray = np.asarray(state[:3], dtype=float) - camera_centre
     distance = float(np.linalg.norm(ray))
     x = np.concatenate([
@@ -90,7 +93,7 @@ def compose_target(proposal: np.ndarray, residual: np.ndarray, heading: float) -
     yaw = _yaw(heading)
     target = np.array(proposal, dtype=float)
     target[:3] += yaw @ r[:3]
-    target[3:6] = matrix_to_axis_angle(axis_angle_to_matrix(yaw @ r[3:6]) @ axis_angle_to_matrix(proposal[3:6]))
+    target[3:6] = rotvec_of(rotation_of(yaw @ r[3:6]) @ rotation_of(proposal[3:6]))
     target[6:] += r[6:]
     return target
 

@@ -85,3 +85,13 @@ def test_frame_with_z_axis_is_batched_and_the_one_the_scene_and_surface_use():
             frame_with_z_axis(bad)
     assert primitives.frame_with_z_axis is frame_with_z_axis
     assert surface.frame_with_z_axis is frame_with_z_axis and not hasattr(surface, "_perpendicular_basis")
+
+
+def test_the_single_rotation_helpers_equal_the_batched_ones():
+    from embodied_pose.body.rotations import rotation_of, rotvec_of
+
+    rng = np.random.default_rng(5)
+    for aa in list(rng.normal(0.0, 1.2, (300, 3))) + [np.zeros(3), np.array([0.0, 0.0, np.pi - 1e-4])]:
+        R = axis_angle_to_matrix(aa)
+        assert np.allclose(rotation_of(aa), R, atol=1e-9)
+        assert np.allclose(axis_angle_to_matrix(rotvec_of(R)), R, atol=1e-6)
