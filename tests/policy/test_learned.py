@@ -13,7 +13,7 @@ from embodied_pose.atomic_io import write_npz_atomic
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
 from embodied_pose.estimator import Estimator, EstimatorConfig, estimate_sequence
-from embodied_pose.policy.learned import LearnedPolicy, make_kinematic_policy
+from embodied_pose.policy.learned import LearnedPolicy, make_kinematic_policy, shipped_weights_path
 from embodied_pose.policy.network import PolicyArchitecture, PolicyNetwork, PolicyWeights, PolicyWeightsError
 
 CAMERA = Camera.look_at(eye=(4.0, 0.0, 1.5), target=(0.0, 0.0, 1.0), fov_deg=60.0, width=1280, height=720)
@@ -101,3 +101,13 @@ def test_a_trained_network_changes_the_targets_and_records_its_inputs(walk_setup
     est.step(kp[2])
     assert len(policy.record) == 2 and policy.record[0].reset and not policy.record[1].reset
     assert policy.record[0].occupancy.dtype == np.uint8 and policy.record[0].occupancy.shape == (16 ** 3,)
+
+
+def test_the_shipped_policy_loads_and_steers_the_estimator(walk_setup):
+    motion, camera, scene, kp = walk_setup
+    config = replace(EstimatorConfig(), kinematic_policy="learned")
+    res = estimate_sequence(kp[:20], camera, scene, motion.body, fps=motion.fps, config=config, init=motion.pose[0])
+    base = estimate_sequence(kp[:20], camera, scene, motion.body, fps=motion.fps, init=motion.pose[0])
+    assert np.all(np.isfinite(res.pose)) and not np.allclose(res.pose, base.pose)
+    weights = PolicyWeights.load(shipped_weights_path())
+    assert weights.training["iterations_done"] >= 1 and weights.architecture == PolicyArchitecture()
