@@ -18,7 +18,6 @@ Weights file: ``format`` = "embodied-pose-orientation-tcn", ``version``, ``archi
 
 from __future__ import annotations
 
-import json
 from collections import deque
 from dataclasses import asdict, dataclass
 from importlib import resources
@@ -29,7 +28,7 @@ import numpy as np
 from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.rotations import rotvec_of
 from embodied_pose.camera import Camera
-from embodied_pose.weights_file import check_header, checked_arrays, read_npz
+from embodied_pose.weights_file import check_header, checked_arrays, file_arrays, json_field, read_npz
 
 FORMAT = "embodied-pose-orientation-tcn"
 VERSION = 1
@@ -146,25 +145,21 @@ class TCNWeights:
     def from_arrays(cls, content: dict[str, np.ndarray], source: str = "<weights>") -> TCNWeights:
         """Check the arrays of a weights file (see `load`)."""
         check_header(content, source, FORMAT, VERSION, OrientationWeightsError)
+        d = json_field(content, "architecture", source, OrientationWeightsError)
         try:
-            d = json.loads(str(content["architecture"]))
             arch = TCNArchitecture(**{**d, "dilations": tuple(d.get("dilations", ()))})
-        except (KeyError, TypeError, ValueError) as exc:
-            raise OrientationWeightsError(f"{source}: field 'architecture' is missing or unreadable ({exc})") from None
+        except TypeError as exc:
+            raise OrientationWeightsError(f"{source}: field 'architecture' is unreadable ({exc})") from None
         if arch.input_dim != INPUT_DIM or arch.keypoints != "ep12":
             raise OrientationWeightsError(f"{source}: field 'architecture' is for {arch.input_dim} inputs of "
                                           f"{arch.keypoints!r} keypoints, this code gives {INPUT_DIM} of 'ep12'")
         arrays = checked_arrays(content, arch.array_shapes(), source, OrientationWeightsError)
-        training = json.loads(str(content["training"])) if "training" in content else {}
+        training = json_field(content, "training", source, OrientationWeightsError, required=False)
         return cls(arch, arrays, training)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The file's arrays."""
-        out = {"format": np.array(FORMAT), "version": np.array(VERSION),
-               "architecture": np.array(json.dumps(asdict(self.architecture))),
-               "training": np.array(json.dumps(self.training))}
-        out.update(self.arrays)
-        return out
+        return file_arrays(FORMAT, VERSION, asdict(self.architecture), self.training, self.arrays)
 
 
 class OrientationTCN:

@@ -3,6 +3,7 @@ checked by name and shape. Every problem is one line naming the file and the fie
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -44,3 +45,28 @@ def checked_arrays(content: dict[str, np.ndarray], shapes: dict[str, tuple[int, 
             raise error(f"{source}: field {name!r} is not finite floating point")
         arrays[name] = a.astype(np.float32)
     return arrays
+
+
+def json_field(content: dict[str, np.ndarray], name: str, source: str, error: type[ValueError],
+               required: bool = True) -> dict:
+    """A JSON object stored as a 0-d string array; {} when absent and not required."""
+    if name not in content:
+        if required:
+            raise error(f"{source}: field {name!r} is missing")
+        return {}
+    try:
+        value = json.loads(str(content[name]))
+    except ValueError:
+        raise error(f"{source}: field {name!r} is not JSON") from None
+    if not isinstance(value, dict):
+        raise error(f"{source}: field {name!r} is not a JSON object")
+    return value
+
+
+def file_arrays(fmt: str, version: int, architecture: dict, training: dict,
+                arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Everything a weights file holds: the header fields, then the arrays as float32."""
+    out = {"format": np.array(fmt), "version": np.array(version),
+           "architecture": np.array(json.dumps(architecture)), "training": np.array(json.dumps(training))}
+    out.update({k: np.asarray(v, dtype=np.float32) for k, v in arrays.items()})
+    return out

@@ -83,6 +83,11 @@ def test_a_wrong_weights_file_is_refused_with_one_line(tmp_path):
     np.savez(tmp_path / "bad.npz", **arrays)
     with pytest.raises(OrientationWeightsError, match="bad.npz: field 'block2_w' is missing"):
         TCNWeights.load(tmp_path / "bad.npz")
+    arrays = random_tcn().to_arrays()
+    arrays["training"] = np.array("{not json")
+    np.savez(tmp_path / "training.npz", **arrays)
+    with pytest.raises(OrientationWeightsError, match="training.npz: field 'training' is not JSON"):
+        TCNWeights.load(tmp_path / "training.npz")
     np.savez(tmp_path / "policy.npz", format=np.array("embodied-pose-policy"))
     with pytest.raises(OrientationWeightsError, match="field 'format'"):
         make_orientation_cue(str(tmp_path / "policy.npz"), Camera.look_at((4, 0, 1.5), (0, 0, 1), 60, 640, 480))

@@ -15,14 +15,13 @@ composer_hidden, keypoints), ``feature_mean`` / ``feature_std`` (F,) and the arr
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from embodied_pose.policy.features import FEATURE_DIM, RESIDUAL_DIM
-from embodied_pose.weights_file import check_header, checked_arrays, read_npz
+from embodied_pose.weights_file import check_header, checked_arrays, file_arrays, json_field, read_npz
 
 FORMAT = "embodied-pose-policy"
 VERSION = 1
@@ -82,10 +81,9 @@ class PolicyWeights:
         """Check the arrays of a weights file (see `load`)."""
         check_header(content, source, FORMAT, VERSION, PolicyWeightsError)
         try:
-            arch_dict = json.loads(str(content["architecture"]))
-            architecture = PolicyArchitecture(**arch_dict)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PolicyWeightsError(f"{source}: field 'architecture' is missing or unreadable ({exc})") from None
+            architecture = PolicyArchitecture(**json_field(content, "architecture", source, PolicyWeightsError))
+        except TypeError as exc:
+            raise PolicyWeightsError(f"{source}: field 'architecture' is unreadable ({exc})") from None
         expected = PolicyArchitecture()
         for name in ("feature_dim", "residual_dim", "keypoints"):
             if getattr(architecture, name) != getattr(expected, name):
@@ -95,19 +93,12 @@ class PolicyWeights:
         arrays = checked_arrays(content, architecture.array_shapes(), source, PolicyWeightsError)
         if np.any(arrays["feature_std"] <= 0):
             raise PolicyWeightsError(f"{source}: field 'feature_std' has entries <= 0")
-        try:
-            training = json.loads(str(content["training"])) if "training" in content else {}
-        except ValueError:
-            raise PolicyWeightsError(f"{source}: field 'training' is not JSON") from None
+        training = json_field(content, "training", source, PolicyWeightsError, required=False)
         return cls(architecture, arrays, training)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The file's arrays (for `atomic_io.write_npz_atomic`)."""
-        out = {"format": np.array(FORMAT), "version": np.array(VERSION),
-               "architecture": np.array(json.dumps(asdict(self.architecture))),
-               "training": np.array(json.dumps(self.training))}
-        out.update({k: np.asarray(v, dtype=np.float32) for k, v in self.arrays.items()})
-        return out
+        return file_arrays(FORMAT, VERSION, asdict(self.architecture), self.training, self.arrays)
 
 
 class PolicyNetwork:
