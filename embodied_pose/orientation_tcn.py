@@ -9,9 +9,9 @@ RMS spread of the visible keypoints, plus b_c and log s: 38 numbers that do not 
 the image size, the camera's pitch or roll, or how far away the person is. The network predicts the pelvis
 rotation in the view frame (its first two columns, Gram-Schmidt), turned back by the view yaw.
 
-Network: Conv1d(38 -> C, kernel 3) then blocks of (ReLU, causal Conv1d C -> C kernel 3, dilation 3^i) with
+Network: a 1x1 Conv1d 38 -> C, then blocks of (ReLU, causal Conv1d C -> C kernel 3, dilation 3^i) with
 residual connections for dilations 1, 3, 9, 27 (receptive field 81 frames), a 1x1 Conv1d C -> 6. Numpy at run
-time (`OrientationTCN.step` keeps each layer's recent outputs), torch for training (`train/tcn_model.py`).
+time (`OrientationTCN.step` keeps each layer's recent outputs), torch for training (`train/tcn_trainer.py`).
 Weights file: ``format`` = "embodied-pose-orientation-tcn", ``version``, ``architecture`` (JSON), arrays
 ``in_w`` (C, 38, 1), ``in_b``, ``block{i}_w`` (C, C, 3), ``block{i}_b``, ``out_w`` (6, C, 1), ``out_b``.
 """
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.body.keypoints import keypoints_present
-from embodied_pose.body.rotations import rotvec_of
+from embodied_pose.body.rotations import elementary_rotation, rotvec_of, z_rotation_of
 from embodied_pose.camera import Camera
 from embodied_pose.weights_file import check_header, checked_arrays, file_arrays, json_field, read_npz
 
@@ -43,13 +43,6 @@ class OrientationWeightsError(ValueError):
 def shipped_tcn_path() -> Path:
     """The packaged weights (embodied_pose/data/policy/orientation_tcn.npz)."""
     return Path(str(resources.files("embodied_pose") / "data" / "policy" / SHIPPED_WEIGHTS))
-
-
-def _yaw(angle: np.ndarray) -> np.ndarray:
-    """Rotations about z, (..., 3, 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
 def ray_matrix(camera: Camera) -> np.ndarray:
@@ -73,7 +66,8 @@ def view_features(keypoints: np.ndarray, camera: Camera, min_confidence: float =
     count = seen.sum(axis=1)
     mean = np.where(count[:, None] > 0, (rays * seen[..., None]).sum(1) / np.maximum(count, 1)[:, None], np.nan)
     yaw = np.arctan2(mean[:, 1], mean[:, 0])
-    local = np.einsum("tij,tkj->tki", _yaw(-np.nan_to_num(yaw)), rays)  # turned so the mean ray is along +x
+    turn = elementary_rotation("z", -np.nan_to_num(yaw))  # so the mean ray points along +x
+    local = np.einsum("tij,tkj->tki", turn, rays)
     x = np.maximum(local[..., 0], 1e-6)
     ab = np.stack([-local[..., 1] / x, local[..., 2] / x], axis=-1)  # (T, 12, 2)
     centre = (ab * seen[..., None]).sum(1) / np.maximum(count, 1)[:, None]
@@ -100,7 +94,7 @@ def rotation_from_6d(six: np.ndarray) -> np.ndarray:
 
 def view_frame_target(root_rotation: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """The training target: root rotations (T, 3, 3) in the view frame, first two columns. -> (T, 6)"""
-    local = _yaw(-np.nan_to_num(yaw)) @ root_rotation
+    local = elementary_rotation("z", -np.nan_to_num(yaw)) @ root_rotation
     return np.concatenate([local[..., :, 0], local[..., :, 1]], axis=-1).astype(np.float32)
 
 
@@ -214,7 +208,7 @@ class LearnedOrientationCue:
         if not np.isfinite(yaw[0]) or int(keypoints_present(kp).sum()) < self.min_visible:
             self._prediction = None
             return
-        self._prediction = rotvec_of(_yaw(yaw[0]) @ rotation_from_6d(six.astype(float)))
+        self._prediction = rotvec_of(z_rotation_of(float(yaw[0])) @ rotation_from_6d(six.astype(float)))
 
     def cue(self, root_aa: np.ndarray) -> tuple[np.ndarray | None, float]:
         """root_aa (unused) -> (the predicted root axis-angle (3,) or None, weight)"""

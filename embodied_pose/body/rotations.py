@@ -253,3 +253,9 @@ def rotvec_of(R: np.ndarray) -> np.ndarray:
     if theta > math.pi - 1e-3:  # near pi the skew part vanishes: take the axis from the symmetric part
         return matrix_to_axis_angle(R)
     return v * (theta / (2.0 * math.sin(theta)))
+
+
+def z_rotation_of(angle: float) -> np.ndarray:
+    """`elementary_rotation("z", angle)` of one angle -> (3, 3), ~17x cheaper per call."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from embodied_pose.body.rotations import rotation_of, rotvec_of
+from embodied_pose.body.rotations import rotation_of, rotvec_of, z_rotation_of
 from embodied_pose.body.skeleton import NUM_JOINTS, POSE_DIM, Body
 
 FEATURE_DIM = 1 + 6 + 69 + 75 + 75 + 1 + NUM_JOINTS + 1 + 7  # 259
@@ -36,12 +36,6 @@ RESIDUAL_SCALE = np.concatenate([np.full(3, 0.05), np.full(3, 0.05), np.full(69,
 RESIDUAL_CLIP = 10.0
 
 
-def _yaw(heading: float) -> np.ndarray:
-    """Rotation (3, 3) by `heading` about z."""
-    c, s = np.cos(heading), np.sin(heading)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def state_heading(state: np.ndarray) -> float:
     """Heading (rad) of a pose's pelvis. state (75,)"""
     R = rotation_of(state[3:6])
@@ -51,7 +45,7 @@ def state_heading(state: np.ndarray) -> float:
 def pose_step(later: np.ndarray, earlier: np.ndarray, heading: float) -> np.ndarray:
     """The step from pose `earlier` to `later` (75,) in the heading frame: horizontal root step (2), vertical
     (1), root rotation rotvec(R_later R_earlier^T) turned by -heading (3), joint differences (69). -> (75,)"""
-    yaw_inv = _yaw(-heading)
+    yaw_inv = z_rotation_of(-heading)
     out = np.empty(POSE_DIM)
     out[:3] = yaw_inv @ (later[:3] - earlier[:3])
     rel = rotation_of(later[3:6]) @ rotation_of(earlier[3:6]).T
@@ -75,7 +69,7 @@ def policy_features(state: np.ndarray, previous_state: np.ndarray, proposal: np.
     the world (-R[1]). -> (features (FEATURE_DIM,) float32, heading of q_t (rad))
     """
     heading = state_heading(state)
-    yaw_inv = _yaw(-heading)
+    yaw_inv = z_rotation_of(-heading)
     local = yaw_inv @ rotation_of(state[3:6])
     ray = np.asarray(state[:3], dtype=float) - camera_centre
     distance = float(np.linalg.norm(ray))
@@ -90,7 +84,7 @@ def policy_features(state: np.ndarray, previous_state: np.ndarray, proposal: np.
 def compose_target(proposal: np.ndarray, residual: np.ndarray, heading: float) -> np.ndarray:
     """The target pose: the proposal (75,) moved by the residual (75,) in RESIDUAL_SCALE units. -> (75,)"""
     r = np.asarray(residual, dtype=float) * RESIDUAL_SCALE
-    yaw = _yaw(heading)
+    yaw = z_rotation_of(heading)
     target = np.array(proposal, dtype=float)
     target[:3] += yaw @ r[:3]
     target[3:6] = rotvec_of(rotation_of(yaw @ r[3:6]) @ rotation_of(proposal[3:6]))
