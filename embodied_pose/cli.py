@@ -573,7 +573,7 @@ def train_tcn_cmd(episodes_dir: str, validation_dir: str, out_dir: str, epochs: 
 
     config = replace(TrainTCNConfig(), epochs=epochs, seed=seed)
     try:
-        row = train_tcn(episodes_dir, validation_dir, out_dir, config, resume=resume, echo=click.echo)
+        row = train_tcn(episodes_dir, validation_dir, out_dir, config, resume=resume)
     except KeyboardInterrupt:
         sys.exit(130)
     click.echo(f"{row.get('epoch', -1) + 1} epochs in {out_dir}: tcn.npz, validation heading error median "

@@ -36,7 +36,7 @@ import torch
 
 from embodied_pose.atomic_io import npz_bytes, write_bytes_atomic, write_json_atomic
 from embodied_pose.dataset.episode_job import clip_weights
-from embodied_pose.dataset.episodes import EpisodeConfig, generate_episodes
+from embodied_pose.dataset.episodes import EpisodeConfig, config_to_dict, generate_episodes
 from embodied_pose.dataset.library import MotionLibrary
 from embodied_pose.parallel import ExecutorConfig, ParallelExecutor, TaskFailure
 from embodied_pose.policy.network import PolicyArchitecture
@@ -71,19 +71,6 @@ class TrainPolicyConfig:
     architecture: PolicyArchitecture = field(default_factory=PolicyArchitecture)
     rollout: RolloutConfig = field(default_factory=RolloutConfig)
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)
-
-
-def _to_jsonable(value):
-    if dataclasses.is_dataclass(value):
-        return {f.name: _to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, (tuple, list)):
-        return [_to_jsonable(v) for v in value]
-    return value
-
-
-def config_to_dict(config: TrainPolicyConfig) -> dict:
-    """JSON-ready dict of the whole config."""
-    return _to_jsonable(config)
 
 
 # ------------------------------------------------------------------------------------------ memory

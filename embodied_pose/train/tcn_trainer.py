@@ -4,17 +4,15 @@ Whole episodes go through the causal network at once (left zero padding, as a st
 the squared Frobenius distance between the predicted and the true pelvis rotation in the view frame, over
 every frame whose view is defined. No simulation is involved, so the episodes are read from shards
 (`dataset episodes`). Validation (episodes of the validation split) reports the median and mean geodesic
-error of the heading (yaw) and of the whole rotation, in degrees. Checkpoints, ``--resume``, CSV and
-TensorBoard logs as the policy trainer's; ``tcn.npz`` is the numpy weights file the estimator reads.
+error of the heading (yaw) and of the whole rotation, in degrees. Written after every epoch: ``log.csv``,
+``checkpoint.pt`` (``--resume`` continues from it) and ``tcn.npz``, the numpy weights file the estimator reads.
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,7 +22,7 @@ from torch import nn
 
 from embodied_pose.atomic_io import npz_bytes, write_bytes_atomic, write_json_atomic
 from embodied_pose.body.rotations import axis_angle_to_matrix
-from embodied_pose.dataset.episodes import Episode, iter_episodes
+from embodied_pose.dataset.episodes import Episode, config_to_dict, iter_episodes
 from embodied_pose.orientation_tcn import TCNArchitecture, TCNWeights, view_features, view_frame_target
 
 LOG_FIELDS = ("epoch", "train_loss", "val_heading_median_deg", "val_heading_mean_deg", "val_rotation_median_deg",
@@ -40,7 +38,6 @@ class TrainTCNConfig:
     learning_rate: float = 1e-3
     seed: int = 0
     torch_threads: int = 1
-    checkpoint_every_s: float = 120.0
     architecture: TCNArchitecture = field(default_factory=TCNArchitecture)
 
 
@@ -126,7 +123,7 @@ def angular_errors(model: TCNModel, items: list) -> dict[str, float]:
 
 
 def train_tcn(train_dir: str | Path, validation_dir: str | Path, out: str | Path, config: TrainTCNConfig | None = None,
-              *, resume: bool = False, progress: bool = True, echo: Callable[[str], None] = print) -> dict:
+              *, resume: bool = False, progress: bool = True) -> dict:
     """Train (or continue) in folder `out`. -> the last epoch's figures"""
     config = config or TrainTCNConfig()
     out = Path(out)
@@ -141,7 +138,7 @@ def train_tcn(train_dir: str | Path, validation_dir: str | Path, out: str | Path
     rng = np.random.default_rng(config.seed)
     start = 0
     training = {"train": str(train_dir), "validation": str(validation_dir), "train_episodes": len(train),
-                "config": json_ready(config)}
+                "config": config_to_dict(config)}
     if resume:
         state = torch.load(out / "checkpoint.pt", map_location="cpu", weights_only=False)
         model.load_state_dict(state["model"])
@@ -195,8 +192,3 @@ def train_tcn(train_dir: str | Path, validation_dir: str | Path, out: str | Path
     write_json_atomic(out / "summary.json", row)
     return row
 
-
-def json_ready(config: TrainTCNConfig) -> dict:
-    """The config as a JSON-ready dict."""
-    return {f.name: (dataclasses.asdict(getattr(config, f.name)) if dataclasses.is_dataclass(getattr(config, f.name))
-                     else getattr(config, f.name)) for f in dataclasses.fields(config)}
