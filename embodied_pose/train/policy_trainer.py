@@ -210,6 +210,19 @@ def load_checkpoint(out: Path, config: TrainPolicyConfig) -> tuple[PolicyModel, 
     return model, optimiser, int(state["iteration"]) + 1, rng, dict(state.get("training", {}))
 
 
+def _truncate_log(path: Path, next_iteration: int) -> None:
+    """Drop the log rows of iterations the checkpoint does not hold (run after it, then lost to an interrupt)."""
+    if not path.is_file():
+        return
+    with path.open(newline="") as f:
+        rows = [r for r in csv.DictReader(f) if int(r["iteration"]) < next_iteration]
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=LOG_FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    write_bytes_atomic(path, text.getvalue().encode())
+
+
 # ------------------------------------------------------------------------------------------ the loop
 def train_policy(library: MotionLibrary, out: str | Path, config: TrainPolicyConfig | None = None, *,
                  resume: bool = False, executor: ExecutorConfig | None = None, progress: bool = True,
@@ -230,6 +243,7 @@ def train_policy(library: MotionLibrary, out: str | Path, config: TrainPolicyCon
     if resume:
         model, optimiser, start_iteration, rng, saved = load_checkpoint(out, config)
         training.update({k: saved[k] for k in ("iterations_done", "frames_seen", "wall_s") if k in saved})
+        _truncate_log(out / "log.csv", start_iteration)
     else:
         torch.manual_seed(config.seed)
         arch = config.architecture

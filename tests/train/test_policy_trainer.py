@@ -18,7 +18,7 @@ from embodied_pose.dataset.episodes import EpisodeConfig, generate_episodes  # n
 from embodied_pose.dataset.library import MotionLibrary, build_library  # noqa: E402
 from embodied_pose.parallel import ExecutorConfig  # noqa: E402
 from embodied_pose.policy.network import PolicyWeights  # noqa: E402
-from embodied_pose.train.policy_trainer import TrainPolicyConfig, chunk_index, train_policy  # noqa: E402
+from embodied_pose.train.policy_trainer import LOG_FIELDS, TrainPolicyConfig, chunk_index, train_policy  # noqa: E402
 from embodied_pose.train.rollouts import RolloutConfig, rollout  # noqa: E402
 from tests.policy.test_learned import random_weights  # noqa: E402
 
@@ -71,6 +71,8 @@ def test_training_writes_logs_and_weights_and_resumes(library, tmp_path):
     first = PolicyWeights.load(out / "policy.npz")
     assert np.any(first.arrays["prim_w2"][:, :75] != 0.0)  # the fit moved the mean layers
     assert first.arrays["feature_std"].min() > 0.0
+    with (out / "log.csv").open("a") as f:  # a row of an iteration run after the checkpoint, then interrupted
+        f.write("1" + "," * (len(LOG_FIELDS) - 1) + "\n")
     row = train_policy(library, out, replace(TINY, iterations=2), resume=True, executor=ExecutorConfig(workers=1),
                        progress=False, echo=lambda s: None)
     assert row["iteration"] == 1
