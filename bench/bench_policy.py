@@ -52,8 +52,8 @@ def methods(policy: str, learned_kinematic: bool, orientation: str | None) -> di
     if learned_kinematic:
         rows["learned kinematic"] = replace(base, kinematic_policy=policy, physics=False)
     if orientation:
-        rows["model-based + TCN"] = replace(base, root_orientation=orientation)
-        rows["learned + TCN"] = replace(base, kinematic_policy=policy, root_orientation=orientation)
+        rows[f"model-based ({orientation})"] = replace(base, root_orientation=orientation)
+        rows[f"learned ({orientation})"] = replace(base, kinematic_policy=policy, root_orientation=orientation)
     return rows
 
 
@@ -115,8 +115,8 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=150)
     parser.add_argument("--init", default="auto", choices=("auto", "truth"))
     parser.add_argument("--learned-kinematic", action="store_true")
-    parser.add_argument("--orientation", default=None, help="also rows with this root-orientation TCN ('learned' or a "
-                        "weights .npz) in place of the travel-direction cue")
+    parser.add_argument("--orientation", default=None, help="also rows with this root-orientation cue in place of "
+                        "the default ('travel', 'learned' or a TCN weights .npz), named 'model-based (CUE)' etc.")
     parser.add_argument("--methods", default=None, help="comma-separated rows to run (default: all)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--json", type=Path)
