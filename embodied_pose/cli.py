@@ -1,4 +1,4 @@
-"""The `embodied-pose` command line: retarget, synth, estimate, eval, run, demo, dataset, train, info."""
+"""The `embodied-pose` command line: retarget, synth, estimate, eval, run, export, demo, dataset, train, info."""
 
 from __future__ import annotations
 
@@ -273,7 +273,7 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 
 
 @main.command()
-@click.argument("video", type=click.Path(exists=True))
+@click.argument("videos", metavar="VIDEO...", nargs=-1, required=True, type=click.Path(exists=True))
 @click.option("--camera", "camera", default="auto", show_default=True,
               help="Camera file (JSON, Pose2Sim TOML, OpenCV YAML) or 'auto' (from the person over a flat floor).")
 @click.option("--camera-name", help="Which camera of a calibration file that holds several.")
@@ -292,20 +292,45 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 @click.option("--orientation", "root_orientation", default="learned", show_default=True,
               help="Root-orientation cue: 'travel', 'learned' (the shipped TCN) or a TCN weights .npz file.")
 @click.option("--renders/--no-renders", default=True, show_default=True, help="Write overlay.mp4 and scene.mp4.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Output folder.")
+@click.option("--export", "exports", default="",
+              help="Also export the result: a comma-separated list of bvh, gltf, trc, smpl (see `export`).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Output folder (a batch: one sub-folder per video, plus summary.csv/json and index.html).")
+@click.option("--workers", type=click.IntRange(min=1), help="Batch: videos in parallel (default: cores or the "
+              "cluster's CPUs).")
+@click.option("--ray-address", help="Batch: run the videos on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Also write the run summary as JSON here.")
-def run(video: str, camera: str, camera_name: str | None, scene: str, height: float, mass: float | None,
+def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: str, height: float, mass: float | None,
         person: str | None,
         fps: float | None, focal_px: float | None, fov_deg: float | None, physics: bool, kinematic_policy: str,
-        root_orientation: str, renders: bool, out_dir: str, json_out: str | None) -> None:
+        root_orientation: str, renders: bool, exports: str, out_dir: str, workers: int | None,
+        ray_address: str | None, json_out: str | None) -> None:
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
-    plots, metrics and report.html in --out."""
+    plots, metrics and report.html in --out. Several videos, or a folder of videos, run as a batch."""
+    from embodied_pose.batch import batch_inputs, run_batch
     from embodied_pose.run import RunOptions, run_video
 
+    formats = tuple(f.strip() for f in exports.split(",") if f.strip())
     options = RunOptions(camera=camera, camera_name=camera_name, scene=scene, height=height, mass=mass,
                          person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg, physics=physics,
-                         kinematic_policy=kinematic_policy, root_orientation=root_orientation, renders=renders)
-    summary = run_video(video, out_dir, options, echo=click.echo)
+                         kinematic_policy=kinematic_policy, root_orientation=root_orientation, renders=renders,
+                         exports=formats)
+    batch = batch_inputs(videos)
+    if batch is not None:
+        result = run_batch(batch, out_dir, options, executor=_executor_config(workers, ray_address), echo=click.echo)
+        for row in result.rows:
+            if row["status"] == "failed":
+                click.echo(f"failed: {row['video']}: {row.get('message', '')}")
+        click.echo(f"{len(result.rows)} videos: {result.count('done')} done, {result.count('skipped')} skipped "
+                   f"(already done), {result.count('failed')} failed; index.html, summary.csv and summary.json "
+                   f"in {out_dir}")
+        _write_json(json_out, result.to_dict())
+        if result.count("failed"):
+            sys.exit(1)
+        return
+    if workers is not None or ray_address is not None:
+        raise click.UsageError("--workers and --ray-address apply to a batch of several videos")
+    summary = run_video(videos[0], out_dir, options, echo=click.echo)
     for note in summary.notes:
         click.echo(f"note: {note}")
     cached = " (cached detections)" if summary.detector_cached else ""
@@ -315,6 +340,52 @@ def run(video: str, camera: str, camera_name: str | None, scene: str, height: fl
                f"{summary.failed_frames} frames, coasted {summary.coasted_frames} (from frame {summary.init_frame})")
     click.echo(f"wrote {', '.join(summary.files.values())} in {out_dir}")
     _write_json(json_out, summary.to_dict())
+
+
+@main.command(name="export")
+@click.argument("result_path", metavar="RESULT", type=click.Path(exists=True, dir_okay=False))
+@click.option("--to", "fmt", required=True, type=click.Choice(["bvh", "gltf", "trc", "smpl"]),
+              help="bvh (Blender, Unity, MotionBuilder), gltf (.glb: body, furniture, camera), trc (OpenSim markers), "
+                   "smpl (AMASS-layout npz).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False),
+              help="File to write: .bvh, .glb, .trc or .npz, after the format.")
+@click.option("--up", type=click.Choice(["y", "z"]), default="y", show_default=True,
+              help="BVH up axis (Blender and Unity expect y).")
+@click.option("--unit", type=click.Choice(["m", "cm"]), default="m", show_default=True, help="BVH length unit.")
+@click.option("--scene", help="Scene file or built-in name whose furniture the glTF file shows.")
+@click.option("--camera", "camera_path", type=click.Path(exists=True, dir_okay=False),
+              help="Camera the glTF file shows (default: camera.json next to RESULT, when there is one).")
+@click.option("--allow-unobserved", is_flag=True,
+              help="Write coasted or failed frames as estimated (BVH cannot mark them; TRC leaves them empty).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write what was exported as JSON.")
+def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: str | None, camera_path: str | None,
+               allow_unobserved: bool, json_out: str | None) -> None:
+    """Export an estimate (result.npz) for another tool: BVH, glTF 2.0 (.glb), OpenSim TRC or SMPL-style npz."""
+    from embodied_pose.camera import load_camera
+    from embodied_pose.export import ExportOptions, check_format, export_result
+    from embodied_pose.result import load_result
+    from embodied_pose.scene import load_scene
+
+    check_format(fmt, out)
+    if Path(out).resolve() == Path(result_path).resolve():
+        raise click.UsageError(f"--out {out} is the result itself; choose another file")
+    options = ExportOptions(up=up, unit=unit, allow_unobserved=allow_unobserved)
+    result = load_result(result_path)
+    the_scene = load_scene(scene) if scene is not None else None
+    camera = None
+    if fmt == "gltf":
+        beside = Path(result_path).with_name("camera.json")
+        if camera_path is None and beside.is_file():
+            camera_path = str(beside)
+        camera = load_camera(camera_path) if camera_path is not None else None
+    notes = export_result(result, fmt, out, options, scene=the_scene, camera=camera, source=result_path)
+    if fmt == "gltf" and the_scene is None:
+        notes.append("no --scene: the glTF file has the body and the camera, no furniture")
+    for note in notes:
+        click.echo(f"note: {note}")
+    click.echo(f"{len(result)} frames at {result.fps_input:g} fps -> {out} ({fmt})")
+    _write_json(json_out, {"result": result_path, "format": fmt, "out": out, "frames": len(result),
+                           "fps": result.fps_input, "camera": camera_path, "scene": scene, "notes": notes})
 
 
 @main.command()

@@ -27,6 +27,7 @@ from embodied_pose.body.skeleton import Body
 from embodied_pose.motion.motion import MotionError, body_from_npz, require_npz
 
 RESULT_FORMAT = "embodied-pose-result"
+RESULT_VERSION = 1
 
 
 @dataclass(eq=False)
@@ -74,7 +75,7 @@ class SequenceResult:
     def save(self, path: str | Path) -> None:
         """Write the result npz."""
         fields = {
-            "format": np.array(RESULT_FORMAT), "version": np.array(1),
+            "format": np.array(RESULT_FORMAT), "version": np.array(RESULT_VERSION),
             "joints": self.joints, "keypoints3d": self.keypoints3d, "pose": self.pose,
             "target_pose": self.target_pose, "qpos": self.qpos, "failed": self.failed, "coasted": self.coasted,
             "residual_force": self.residual_force, "visible": self.visible, "reprojection_px": self.reprojection_px,
@@ -97,12 +98,24 @@ def load_result(path: str | Path) -> SequenceResult:
     with np.load(path, allow_pickle=False) as data:
         d = {k: data[k] for k in data.files}
     if str(d.get("format", "")) != RESULT_FORMAT:
-        raise MotionError(f"{path}: not an embodied-pose result (field 'format' is {d.get('format')!r})")
+        found = str(d.get("format", "missing"))
+        raise MotionError(f"{path}: not an embodied-pose result (field 'format' is {found!r})")
+    version = int(d["version"]) if "version" in d and d["version"].size == 1 else RESULT_VERSION
+    if version > RESULT_VERSION:
+        raise MotionError(f"{path}: result version {version} was written by a newer embodied-pose (this one reads "
+                          f"version {RESULT_VERSION}); update embodied-pose")
     names = ("joints", "keypoints3d", "pose", "target_pose", "qpos", "failed", "coasted", "residual_force",
              "visible", "reprojection_px", "fps", "fps_input")
     for key in names:
         if key not in d:
-            raise MotionError(f"{path}: field {key!r} is missing")
+            raise MotionError(f"{path}: field {key!r} is missing (a result of another embodied-pose version, or "
+                              "not a whole result)")
+    T = len(d["pose"]) if d["pose"].ndim else -1
+    shapes = {"joints": (T, 24, 3), "keypoints3d": (T, 12, 3), "pose": (T, 75), "target_pose": (T, 75),
+              "failed": (T,), "coasted": (T,), "residual_force": (T,), "visible": (T,), "reprojection_px": (T,)}
+    for key, shape in shapes.items():
+        if d[key].shape != shape:
+            raise MotionError(f"{path}: field {key!r} has shape {d[key].shape}, expected {shape}")
     return SequenceResult(
         **{k: d[k] for k in names[:10]}, fps=float(d["fps"]), fps_input=float(d["fps_input"]),
         body=body_from_npz(d, path), init_frame=int(d.get("init_frame", 0)),

@@ -8,7 +8,8 @@ Stages, each with its own progress bar: frames -> 2D detection (cached in ``keyp
 - ``camera.json``: the camera used (the auto-estimate with its figures in ``camera_auto.json``),
 - ``result.npz``: the estimator's result (see `embodied_pose.result`),
 - ``metrics.json``: plausibility metrics that need no ground truth, plus the run summary,
-- ``overlay.mp4``, ``scene.mp4``, ``plots/*.png``, ``report.html``.
+- ``overlay.mp4``, ``scene.mp4``, ``plots/*.png``, ``report.html`` (with an interactive 3D view, ``viewer/``),
+- with ``exports``: ``result.bvh``, ``result.glb``, ``result.trc``, ``result.smpl.npz`` (`embodied_pose.export`).
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ class RunOptions:
     holds several; scene: a scene file or built-in name; height (m) and mass (kg) of the person;
     focal_px / fov_deg: intrinsics for the auto camera; person: (x, y) pixel near the person to follow;
     fps: override the video's frame rate; kinematic_policy / root_orientation: as `EstimatorConfig`'s;
-    renders: write overlay.mp4 and scene.mp4. Checked on creation."""
+    renders: write overlay.mp4 and scene.mp4; exports: formats of `embodied_pose.export` to write beside the
+    result. Checked on creation."""
 
     camera: str = "auto"
     camera_name: str | None = None
@@ -64,8 +66,14 @@ class RunOptions:
     renders: bool = True
     plots: bool = True
     progress: bool = True
+    exports: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        from embodied_pose.export import EXPORT_FORMATS
+
+        unknown = [f for f in self.exports if f not in EXPORT_FORMATS]
+        if unknown:
+            raise RunError(f"--export {','.join(unknown)}: unknown format; choose from {', '.join(EXPORT_FORMATS)}")
         check_policy_name(self.kinematic_policy)  # a bad weights file fails before the detector runs
         check_orientation_name(self.root_orientation)
         if not 1.0 <= self.height <= 2.5:
@@ -167,7 +175,9 @@ def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | N
 # Files a run writes; a re-run into the same folder removes the old ones first (keypoints.json stays: it
 # is the detection cache and checks itself).
 OUTPUT_FILES = ("camera.json", "camera_auto.json", "result.npz", "metrics.json", "overlay.mp4", "scene.mp4",
-                "report.html")
+                "report.html", "result.bvh", "result.glb", "result.trc", "result.smpl.npz")
+#: the file each export format writes in the output folder
+EXPORT_FILES = {"bvh": "result.bvh", "gltf": "result.glb", "trc": "result.trc", "smpl": "result.smpl.npz"}
 
 
 def _bar(progress: bool, total: int, desc: str):  # noqa: ANN202 - tqdm type
@@ -278,6 +288,18 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
                                           "timings_ms": result.timings_ms})
 
     write_metrics()  # now: a failing render below must not lose the figures
+
+    if opts.exports:
+        from embodied_pose.export import ExportOptions, export_result
+
+        start = time.perf_counter()
+        for fmt in opts.exports:  # a run exports what it has: unobserved frames are marked, or noted for BVH
+            name = EXPORT_FILES[fmt]
+            options = ExportOptions(allow_unobserved=fmt == "bvh")  # BVH cannot mark them: written, and noted
+            notes += export_result(result, fmt, out / name, options, scene=scene, camera=camera,
+                                   source=str(out / "result.npz"))
+            files[f"export_{fmt}"] = name
+        seconds["export"] = time.perf_counter() - start
 
     videos: list[Path] = []
     if opts.renders:

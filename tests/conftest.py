@@ -44,3 +44,33 @@ def office_walk():
     camera, _ = sample_camera(motion, np.random.default_rng(2), scene)
     kp = synthesize(motion, camera, scene, seed=2).keypoints.ep12()
     return scene, motion, camera, kp
+
+
+@pytest.fixture(scope="session")
+def office_result(office_walk):
+    """(scene, camera, result): the estimator's result (auto init, physics, default policy) on `office_walk`'s
+    keypoints, with only the height given; what `export` and the report's 3D view get from a run."""
+    from embodied_pose.body.skeleton import Body
+    from embodied_pose.estimator import estimate_sequence
+
+    scene, motion, camera, kp = office_walk
+    result = estimate_sequence(kp, camera, scene, Body(motion.body.height), fps=motion.fps, init="auto")
+    return scene, camera, result
+
+
+@pytest.fixture(scope="session")
+def chromium_executable():
+    """The Debian chromium's path (skips without it; fails under EMBODIED_POSE_REQUIRE_TOOLS=1, see tests/tools.py)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from tools import chromium_path
+
+    return chromium_path()
+
+
+@pytest.fixture(scope="session")
+def gltf_validator():
+    """(node, the gltf-validator package folder) from web/ (skips or fails like `chromium_executable`)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from tools import node_with_gltf_validator
+
+    return node_with_gltf_validator()
