@@ -93,6 +93,24 @@ def test_a_batch_runs_each_video_reports_the_failure_and_skips_finished_ones_on_
     assert [r["status"] for r in third.rows] == ["done"]  # other options: run again
 
 
+def test_a_batch_on_a_ray_cluster_gives_the_local_result(batch, ray_address):
+    import shutil
+
+    from embodied_pose.result import load_result
+
+    videos, out, options = batch
+    (out / "local" / "walk_b").mkdir(parents=True)
+    shutil.copy(out / "walk_b" / "keypoints.json", out / "local" / "walk_b" / "keypoints.json")
+    summary = run_batch(videos[1:], out, options, executor=ExecutorConfig(workers=2, ray_address=ray_address),
+                        progress=False, echo=lambda s: None)
+    assert [r["status"] for r in summary.rows] == ["done", "failed"]
+    local = run_batch(videos[1:2], out / "local", options, executor=ExecutorConfig(workers=1), progress=False,
+                      echo=lambda s: None)
+    assert local.rows[0]["status"] == "done"
+    np.testing.assert_array_equal(load_result(out / "walk_b" / "result.npz").joints,
+                                  load_result(out / "local" / "walk_b" / "result.npz").joints)
+
+
 def test_cli_batch_exits_1_when_a_video_failed(batch, tmp_path):
     from embodied_pose.cli import main
 
