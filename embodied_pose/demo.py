@@ -13,10 +13,16 @@ import time
 from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from embodied_pose.json_output import write_json
+
+if TYPE_CHECKING:
+    from embodied_pose.camera import Camera
+    from embodied_pose.result import SequenceResult
+    from embodied_pose.scene import Scene
 
 DEMO_CLIP = "cmu_02_01_walk.bvh"
 #: metrics shown by the demo (metrics.json holds all of them)
@@ -46,14 +52,28 @@ def observation_quality(keypoints: np.ndarray, clean: np.ndarray, occluded: np.n
     }
 
 
+def write_demo_report(out_dir: Path, result: SequenceResult, scene: Scene, camera: Camera, metrics: dict,
+                      observations: dict) -> Path:
+    """report.html of the demo: its metrics against the truth and the interactive 3D view of the estimate."""
+    from embodied_pose.render.report import write_report
+    from embodied_pose.render.viewer import viewer_data, viewer_section, write_viewer_assets
+
+    write_viewer_assets(out_dir)
+    summary = {**result.summary(), **observations}
+    return write_report(out_dir, title=f"embodied-pose demo: {DEMO_CLIP}", metrics=metrics, summary=summary,
+                        plots=[], videos=[], viewer=viewer_section(viewer_data(result, scene, camera)))
+
+
 def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
              echo: Callable[[str], None] = print) -> dict:
-    """Run the demo and write motion.npz, keypoints.json, camera.json, result.npz, metrics.json to out_dir.
+    """Run the demo and write motion.npz, keypoints.json, camera.json, result.npz, metrics.json, report.html (with
+    its 3D view) and result.glb to out_dir.
 
     -> the metrics dict written to metrics.json
     """
     from embodied_pose.camera import save_camera
     from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+    from embodied_pose.export import export_result
     from embodied_pose.metrics import evaluate, format_table
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.motion.placement import place_in_scene
@@ -122,6 +142,8 @@ def run_demo(out_dir: Path, *, scene_name: str = "office", seed: int = 0,
         "seconds": time.perf_counter() - start,
     }
     write_json(out_dir / "metrics.json", result)
-    echo(f"wrote {out_dir}/motion.npz, keypoints.json, camera.json, result.npz, metrics.json "
-         f"in {result['seconds']:.1f} s")
+    write_demo_report(out_dir, result_phys, scene, camera, rows["embodied (physics)"], quality)
+    export_result(result_phys, "gltf", out_dir / "result.glb", scene=scene, camera=camera)
+    echo(f"wrote {out_dir}/motion.npz, keypoints.json, camera.json, result.npz, metrics.json, report.html "
+         f"(with a 3D view), result.glb in {result['seconds']:.1f} s")
     return result

@@ -330,7 +330,11 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
                  if k not in ("frames_without_person_indices", "files", "notes", "seconds")}
         shown["seconds per stage"] = ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items())
         shown["estimator ms per frame"] = ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items())
+        from embodied_pose.render.viewer import viewer_data, viewer_section, write_viewer_assets
+
+        write_viewer_assets(out)  # the report's interactive 3D view: three.js and our viewer beside it
+        files["viewer"] = "viewer/"
         write_report(out, title=f"embodied-pose: {source.path.name}", metrics=metrics, summary=shown, plots=plots,
-                     videos=videos, notes=notes)
+                     videos=videos, notes=notes, viewer=viewer_section(viewer_data(result, scene, camera)))
     write_metrics()
     return summary

@@ -1,10 +1,15 @@
-"""`report.html`: one self-contained page that shows a run's videos, plots, metrics, summary and notes.
+"""`report.html`: one page that shows a run's videos, 3D view, plots, metrics, summary and notes.
 
-The page needs nothing but a browser: the CSS is inline, there is no JavaScript and no external
-resource; videos (``<video controls>``) and plots (``<img>``) are linked by paths relative to the
-report, so the run's folder can be moved or zipped as a whole. Every piece of text is escaped
-(`html.escape`) and every link is percent-encoded, so file names and notes cannot break the markup.
-Videos and plots that do not exist are left out of the page.
+The page needs nothing but a browser, and no network: the CSS is inline; videos (``<video controls>``) and
+plots (``<img>``) are linked by paths relative to the report, so the run's folder can be moved or zipped as a
+whole. Without the 3D view there is no JavaScript at all. With it (``viewer=``, the HTML of
+`embodied_pose.render.viewer.viewer_section`) the page runs two local classic scripts, ``viewer/three.js``
+(three.js, vendored) and ``viewer/viewer.js``, which `embodied_pose.render.viewer.write_viewer_assets` copies
+next to the report; they work from ``file://`` (no ES modules, nothing fetched). The overlay video (the one
+named ``overlay.*``) then gets ``id="ep-overlay-video"`` and the frame label ``#ep-overlay-frame`` beside it,
+which the view keeps in sync. Every piece of text is escaped (`html.escape`) and every link is
+percent-encoded, so file names and notes cannot break the markup. Videos and plots that do not exist are
+left out of the page.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from embodied_pose import __version__
 from embodied_pose.metrics.evaluate import METRIC_DESCRIPTIONS, METRIC_UNITS, format_metric_value
 from embodied_pose.metrics.plausibility import PLAUSIBILITY_DESCRIPTIONS, PLAUSIBILITY_UNITS
 
-__all__ = ["REPORT_FILE", "write_report"]
+__all__ = ["OVERLAY_FRAME_ID", "OVERLAY_VIDEO_ID", "REPORT_FILE", "write_report"]
 
 REPORT_FILE = "report.html"
 
@@ -47,7 +52,24 @@ video, img { max-width: 100%; height: auto; background: #fff; border: 1px solid 
 .videos { display: flex; flex-wrap: wrap; gap: 1em; }
 .videos figure { flex: 1 1 480px; }
 footer { margin-top: 2em; font-size: 0.8em; color: #888; }
+.ep-frame { font-variant-numeric: tabular-nums; margin-left: 0.6em; color: #333; }
+.ep-viewer canvas { display: block; width: 100%; aspect-ratio: 16 / 9; max-height: 80vh; background: #f3f4f6;
+                    border: 1px solid #ddd; touch-action: none; outline: none; }
+.ep-controls { display: flex; align-items: center; gap: 0.8em; margin-top: 0.4em; }
+.ep-controls input[type=range] { flex: 1 1 auto; }
+.ep-controls button { min-width: 5em; }
+.ep-legend { font-size: 0.85em; color: #555; margin: 0.3em 0 0 0; }
+.ep-key { display: inline-block; width: 0.9em; height: 0.9em; margin: 0 0.3em 0 0.8em; vertical-align: -0.1em; }
+.ep-key:first-child { margin-left: 0; }
+.ep-body { background: #e0782e; }
+.ep-unobserved { background: #8a84d6; }
+.ep-trajectory { background: #2e8b57; }
+.ep-camera { background: #333; }
 """.strip()
+
+#: the id of the overlay video's element and of the frame label beside it (used by viewer/viewer.js)
+OVERLAY_VIDEO_ID = "ep-overlay-video"
+OVERLAY_FRAME_ID = "ep-overlay-frame"
 
 
 def _escape(value: Any) -> str:
@@ -100,15 +122,20 @@ def _summary_table(summary: Mapping[str, Any]) -> str:
     return "<table class=\"summary\">\n" + "\n".join(rows) + "\n</table>"
 
 
-def _videos(videos: list[Path], out_dir: Path) -> str:
+def _videos(videos: list[Path], out_dir: Path, *, frame_label: bool = False) -> str:
+    """The videos side by side; the first one named overlay.* gets OVERLAY_VIDEO_ID (and, with frame_label,
+    an empty OVERLAY_FRAME_ID label in its caption, filled by the 3D view's script)."""
     items = []
+    overlay = next((p for p in videos if p.stem == "overlay"), None)
     for path in videos:
         kind = _VIDEO_TYPES.get(path.suffix.lower(), "video/mp4")
         href = _href(path, out_dir)
+        ident = f" id=\"{OVERLAY_VIDEO_ID}\"" if path is overlay else ""
+        label = f"<span class=\"ep-frame\" id=\"{OVERLAY_FRAME_ID}\"></span>" if path is overlay and frame_label else ""
         items.append(
-            f"<figure><video controls preload=\"metadata\"><source src=\"{href}\" type=\"{kind}\">"
+            f"<figure><video{ident} controls preload=\"metadata\"><source src=\"{href}\" type=\"{kind}\">"
             f"<a href=\"{href}\">{_escape(path.name)}</a></video>"
-            f"<figcaption><a href=\"{href}\">{_escape(path.name)}</a></figcaption></figure>"
+            f"<figcaption><a href=\"{href}\">{_escape(path.name)}</a>{label}</figcaption></figure>"
         )
     return "<div class=\"videos\">\n" + "\n".join(items) + "\n</div>"
 
@@ -132,6 +159,7 @@ def write_report(
     plots: Sequence[Path],
     videos: Sequence[Path],
     notes: Sequence[str] = (),
+    viewer: str | None = None,
 ) -> Path:
     """Write out_dir/report.html (out_dir created) and return its path.
 
@@ -139,7 +167,10 @@ def write_report(
     METRIC_UNITS / PLAUSIBILITY_UNITS, NaN or None shown as "-"); summary: {label: value} shown as is
     (frames, failed/coasted/skipped frames, detector and estimator FPS, camera source, ...); plots, videos:
     file paths (absolute or relative to the current directory), linked relative to out_dir; those that
-    do not exist are left out; notes: warnings shown at the top (e.g. skipped frames).
+    do not exist are left out; notes: warnings shown at the top (e.g. skipped frames); viewer: the HTML of
+    the 3D view (`embodied_pose.render.viewer.viewer_section`, inserted as is under "3D view", after the
+    videos), or None for a page without it and without any script. The viewer's scripts must be in
+    out_dir / "viewer" (`embodied_pose.render.viewer.write_viewer_assets`).
     -> out_dir / "report.html"
     """
     out_dir = Path(out_dir)
@@ -163,7 +194,9 @@ def write_report(
         parts.append("</ul>")
     parts += ["<h2>Summary</h2>", _summary_table(summary)]
     if video_files:
-        parts += ["<h2>Videos</h2>", _videos(video_files, out_dir)]
+        parts += ["<h2>Videos</h2>", _videos(video_files, out_dir, frame_label=viewer is not None)]
+    if viewer is not None:
+        parts += ["<h2>3D view</h2>", viewer]
     parts += ["<h2>Metrics</h2>", _metrics_table(metrics)]
     if plot_files:
         parts += ["<h2>Plots</h2>", _plots(plot_files, out_dir)]
