@@ -250,24 +250,37 @@ class ParallelExecutor:
         return pool
 
     def _map_local(self, fn: Callable[[Any, Any], Any], items: list[Any], shared: Any) -> Iterator[tuple[int, Any]]:
-        """A worker that dies (out of memory, a crash) breaks the pool: the tasks it took with it run once more
-        in a fresh pool, and fail (WorkerDied) when it breaks under them again; finished results are kept.
-        On an interrupt the workers are stopped at once (they ignore SIGINT: the driver decides)."""
+        """A worker that dies (out of memory, a crash) breaks the pool and takes every task in flight with it, the
+        innocent ones too. Those tasks become suspects: once the fresh pool is idle, each runs again alone, so a
+        task that breaks the pool while alone is the one that kills workers (WorkerDied) and the others finish;
+        then the queue goes on in parallel. Finished results are kept. On an interrupt the workers are stopped
+        at once (they ignore SIGINT: the driver decides)."""
         workers = min(self.workers, len(items))
         pool = self._start_pool(workers, shared)
         queue = deque(range(len(items)))
-        deaths = [0] * len(items)
+        suspects: deque[int] = deque()
         pending: dict[Future, int] = {}
         try:
-            while queue or pending:
+            while queue or suspects or pending:
                 broken = False
-                while queue and len(pending) < workers:
-                    index = queue.popleft()
+                while not broken:  # submit: a suspect alone once the pool is idle, else the queue in parallel
+                    if suspects:
+                        if pending:
+                            break
+                        source = suspects
+                    elif queue and len(pending) < workers and not any(i < 0 for i in pending.values()):
+                        source = queue
+                    else:
+                        break
+                    index = source.popleft()
                     try:
-                        pending[pool.submit(_run_local_task, fn, items[index])] = index
+                        future = pool.submit(_run_local_task, fn, items[index])
                     except BrokenProcessPool:  # it broke since the last wait
-                        queue.appendleft(index)
+                        source.appendleft(index)
                         broken = True
+                        break
+                    pending[future] = index if source is queue else -1 - index  # < 0: a suspect, alone
+                    if source is suspects:
                         break
                 if pending and not broken:
                     done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -275,22 +288,21 @@ class ParallelExecutor:
                         if isinstance(future.exception(), BrokenProcessPool):
                             broken = True
                             continue
-                        yield pending.pop(future), _result_of(future)
+                        code = pending.pop(future)
+                        yield (code if code >= 0 else -1 - code), _result_of(future)
                 if broken:
                     lost = []
-                    for future, index in list(pending.items()):
+                    for future, code in list(pending.items()):
+                        index = code if code >= 0 else -1 - code
                         if future.done() and not isinstance(future.exception(), BrokenProcessPool):
                             yield index, _result_of(future)
+                        elif code < 0:  # it ran alone: it is the one that kills workers
+                            yield index, TaskFailure("WorkerDied", "a worker process died while this task ran "
+                                                     "(alone: out of memory, or a crash in native code)", "")
                         else:
                             lost.append(index)
                     pending.clear()
-                    for index in reversed(lost):
-                        deaths[index] += 1
-                        if deaths[index] >= 2:
-                            yield index, TaskFailure("WorkerDied", "a worker process died while this task ran "
-                                                     "(twice: out of memory, or a crash in native code)", "")
-                        else:
-                            queue.appendleft(index)
+                    suspects.extend(lost)
                     _stop_pool(pool)
                     pool = self._start_pool(workers, shared)
         finally:

@@ -34,15 +34,16 @@ def test_a_failing_task_is_reported_and_the_others_finish():
     assert "Traceback" in out[1].traceback
 
 
-def test_a_dead_worker_fails_its_tasks_and_a_fresh_pool_runs_the_rest():
-    items = [1, 13, 2, 3, 4, 5]
+def test_a_dead_worker_fails_only_the_task_that_kills_it_and_a_fresh_pool_runs_the_rest():
+    """The tasks in flight when a worker dies are retried alone: the innocent ones finish (they used to be charged
+    with the death when it broke the pool under them twice, about one run in three)."""
+    items = [1, 13, 2, 3, 13, 4, 5, 6]
     with ParallelExecutor(ExecutorConfig(workers=2)) as ex:
         out = dict(ex.map_unordered(dies_on_13, items))
-    assert sorted(out) == list(range(6))
-    assert isinstance(out[1], TaskFailure) and out[1].error == "WorkerDied"
-    finished = {items[i]: r for i, r in out.items() if not isinstance(r, TaskFailure)}
-    assert all(r == item + 1 for item, r in finished.items())
-    assert {3, 4, 5} <= set(finished)  # submitted after the death, run by the fresh pool
+    assert sorted(out) == list(range(len(items)))
+    failed = sorted(i for i, r in out.items() if isinstance(r, TaskFailure))
+    assert failed == [1, 4] and all(out[i].error == "WorkerDied" for i in failed)
+    assert all(out[i] == item + 1 for i, item in enumerate(items) if item != 13)
 
 
 def test_no_items_no_work():
