@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["npz_bytes", "write_bytes_atomic", "write_npz_atomic", "write_text_atomic", "write_json_atomic"]
+__all__ = ["new_file_mode", "npz_bytes", "write_bytes_atomic", "write_npz_atomic", "write_text_atomic",
+           "write_json_atomic"]
 
 _EPOCH = (1980, 1, 1, 0, 0, 0)  # the earliest date a zip entry can carry
 
@@ -46,13 +47,18 @@ def _umask() -> int:
     return mask
 
 
+def new_file_mode() -> int:
+    """The permissions a newly created file gets here (0o666 less the umask); mkstemp's files need them."""
+    return 0o666 & ~_umask()
+
+
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder (created if needed). -> path"""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual permissions
+        os.fchmod(fd, new_file_mode())  # mkstemp makes 0600; a written file gets the usual permissions
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

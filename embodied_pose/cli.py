@@ -21,6 +21,9 @@ class _CleanErrors(click.Group):
             if isinstance(exc, click.ClickException):
                 raise
             raise click.ClickException(str(exc)) from exc
+        except KeyboardInterrupt:  # files are written whole or not at all: what is complete stays
+            click.echo("interrupted: the files already complete stay, none is half-written", err=True)
+            sys.exit(130)
 
 
 @click.group(cls=_CleanErrors)
@@ -32,6 +35,16 @@ def main() -> None:
 def _write_json(path: str | Path | None, data: dict) -> None:
     if path is not None:
         write_json(path, data)
+
+
+def _check_out(path: str, option: str, inputs: tuple[str | None, ...] = ()) -> None:
+    """Refuse an output file that cannot be written or names an input (before any work); say when it replaces
+    an existing file."""
+    from embodied_pose.output_paths import check_output_file
+
+    note = check_output_file(path, option, inputs)
+    if note:
+        click.echo(f"note: {note}")
 
 
 def _require_suffix(path: str, option: str, suffixes: tuple[str, ...]) -> None:
@@ -58,6 +71,7 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
     from embodied_pose.motion.retarget import retarget_file
 
     _require_suffix(out, "--out", (".npz",))
+    _check_out(out, "--out", (source, amc, map_path, json_out))
     unit_arg: str | float | None = unit
     if unit is not None:
         try:
@@ -66,11 +80,16 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
             unit_arg = unit
     motion = retarget_file(source, amc=amc, out=out, height=height, fps_out=fps_out, unit=unit_arg, up=up,
                            fps_in=fps_in, progress=True, landmark_map=map_path)
+    from embodied_pose.input_checks import motion_warnings
+
+    warnings = motion_warnings(motion.joints(), motion.fps, source)
+    for line in warnings:
+        click.echo(f"warning: {line}")
     info = {k: v for k, v in motion.meta.items() if isinstance(v, int | float | str)}
     info.update(frames=len(motion), fps=motion.fps, height=motion.body.height, out=out)
     for key, value in info.items():
         click.echo(f"{key:>24}: {value}")
-    _write_json(json_out, info)
+    _write_json(json_out, {**info, "warnings": warnings})
 
 
 @main.command()
@@ -97,8 +116,10 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
     if random_camera == (camera_path is not None):
         raise click.UsageError("give exactly one of --camera FILE and --random-camera")
     _require_suffix(out, "--out", (".json", ".npz"))
+    _check_out(out, "--out", (motion_path, camera_path, camera_out))
     if camera_out is not None:
         _require_suffix(camera_out, "--camera-out", (".json", ".toml", ".yml", ".yaml"))
+        _check_out(camera_out, "--camera-out", (motion_path, camera_path, out))
     motion = load_motion(motion_path)
     the_scene = load_scene(scene)
     if place:
@@ -163,6 +184,8 @@ def eval_cmd(pred: str, gt: str, scene: str | None, json_out: str | None) -> Non
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.scene import load_scene
 
+    if json_out is not None:
+        _check_out(json_out, "--json", (pred, gt))
     truth = load_motion(gt)
     p = _load_prediction(pred)
     if len(p["joints"]) != len(truth):
@@ -185,10 +208,18 @@ def _load_init_pose(path: str) -> np.ndarray:
     with np.load(path, allow_pickle=False) as data:
         if "pose" not in data:
             raise click.ClickException(f"{path}: field 'pose' is missing (expected (75,) or (T, 75))")
-        pose = np.asarray(data["pose"], dtype=float)
-    pose = pose[0] if pose.ndim == 2 else pose
+        try:
+            given = np.asarray(data["pose"], dtype=float)
+        except (TypeError, ValueError):
+            raise click.ClickException(f"{path}: field 'pose' is not numeric (dtype {data['pose'].dtype})") from None
+    if given.ndim == 2 and given.shape[1] == 75 and len(given) == 0:
+        raise click.ClickException(f"{path}: field 'pose' has no frames (shape {given.shape})")
+    pose = given[0] if given.ndim == 2 else given
     if pose.shape != (75,):
-        raise click.ClickException(f"{path}: field 'pose' must be (75,) or (T, 75), got {data['pose'].shape}")
+        raise click.ClickException(f"{path}: field 'pose' must be (75,) or (T, 75), got {given.shape}")
+    if not np.all(np.isfinite(pose)):
+        raise click.ClickException(f"{path}: field 'pose' (frame 0) has non-finite values at "
+                                   f"{np.flatnonzero(~np.isfinite(pose)).tolist()[:8]}")
     return pose
 
 
@@ -221,13 +252,20 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
 
     from embodied_pose.body import Body
     from embodied_pose.camera import load_camera
-    from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+    from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
+    from embodied_pose.input_checks import keypoint_warnings, start_pose_penetration
     from embodied_pose.observe.keypoint_file import load_keypoints
     from embodied_pose.orientation_tcn import check_orientation_name
+    from embodied_pose.output_paths import check_output_file
     from embodied_pose.policy.learned import check_policy_name
     from embodied_pose.scene import load_scene
 
     _require_suffix(out, "--out", (".npz",))
+    replaced = check_output_file(out, "--out", (keypoints_path, camera_path, body_path, init, json_out))
+    if json_out is not None:
+        check_output_file(json_out, "--json", (keypoints_path, camera_path, body_path, init, out))
+    if replaced:
+        click.echo(f"note: {replaced}")
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path)
     check_policy_name(kinematic_policy)  # a bad weights file fails before any work
@@ -236,6 +274,9 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
                    f"{camera.width}x{camera.height}")
     kp = seq.ep12()
+    warnings = keypoint_warnings(kp, camera.width, camera.height, keypoints_path)  # bad points become missing
+    for line in warnings:
+        click.echo(f"warning: {line}")
     bad = ~np.isfinite(kp[..., :2]).all(axis=-1) | (kp[..., 2] < 0.1)
     init_pose = init if init == "auto" else _load_init_pose(init)
     if body_path is not None:
@@ -246,16 +287,32 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
             body = body_from_npz({k: data[k] for k in data.files}, body_path)
     else:
         body = Body(height, mass)
-    with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
-        config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy, root_orientation=root_orientation)
-        result = estimate_sequence(kp, camera, load_scene(scene), body, fps=seq.fps,
-                                   config=config, init=init_pose, progress=bar.update,
-                                   keypoint_format=seq.format)
+    the_scene = load_scene(scene)
+    if not isinstance(init_pose, str):
+        inside = start_pose_penetration(body, init_pose, the_scene)
+        if inside is not None:
+            warnings.append(f"{init}: the start pose is {inside}")
+            click.echo(f"warning: {warnings[-1]}")
+    config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy, root_orientation=root_orientation)
+    try:
+        with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
+            result = estimate_sequence(kp, camera, the_scene, body, fps=seq.fps,
+                                       config=config, init=init_pose, progress=bar.update,
+                                       keypoint_format=seq.format)
+    except EstimateInterrupted as stop:
+        stop.result.save(out)
+        click.echo(f"interrupted after frame {len(stop.result) - 1} of {stop.frames_total}: the {len(stop.result)} "
+                   f"frames done are saved in {out}, marked partial", err=True)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted before the first frame was estimated: nothing saved, {out} not written", err=True)
+        sys.exit(130)
     result.save(out)
     summary = result.summary()
     summary.update(empty_frames=len(seq.empty_frames), frames_with_missing_points=int(bad.any(axis=1).sum()),
-                   init_frame=result.init_frame, timings_ms=result.timings_ms, out=out)
-    click.echo(f"{len(result)} frames -> {out} at {result.fps:.0f} frames/s (detector excluded)")
+                   init_frame=result.init_frame, timings_ms=result.timings_ms, out=out, warnings=warnings)
+    speed = f"{result.fps:.0f} frames/s" if np.isfinite(result.fps) else "- frames/s (one frame: nothing stepped)"
+    click.echo(f"{len(result)} frames -> {out} at {speed} (detector excluded)")
     click.echo(f"coasted {summary['coasted_frames']} frames (too few keypoints), "
                f"balance lost in {summary['failed_frames']}, {summary['empty_frames']} empty frames in the input")
     click.echo("ms per frame: " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items()))
@@ -308,7 +365,7 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
     plots, metrics and report.html in --out. Several videos, or a folder of videos, run as a batch."""
     from embodied_pose.batch import batch_inputs, run_batch
-    from embodied_pose.run import RunOptions, run_video
+    from embodied_pose.run import RunInterrupted, RunOptions, run_video
 
     formats = tuple(f.strip() for f in exports.split(",") if f.strip())
     options = RunOptions(camera=camera, camera_name=camera_name, scene=scene, height=height, mass=mass,
@@ -330,7 +387,13 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
         return
     if workers is not None or ray_address is not None:
         raise click.UsageError("--workers and --ray-address apply to a batch of several videos")
-    summary = run_video(videos[0], out_dir, options, echo=click.echo)
+    if json_out is not None:
+        _check_out(json_out, "--json", tuple(videos))
+    try:
+        summary = run_video(videos[0], out_dir, options, echo=click.echo)
+    except RunInterrupted as stop:
+        click.echo(str(stop), err=True)
+        sys.exit(130)
     for note in summary.notes:
         click.echo(f"note: {note}")
     cached = " (cached detections)" if summary.detector_cached else ""
@@ -369,6 +432,7 @@ def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: 
     check_format(fmt, out)
     if Path(out).resolve() == Path(result_path).resolve():
         raise click.UsageError(f"--out {out} is the result itself; choose another file")
+    _check_out(out, "--out", (result_path, camera_path, scene, json_out))
     options = ExportOptions(up=up, unit=unit, allow_unobserved=allow_unobserved)
     result = load_result(result_path)
     the_scene = load_scene(scene) if scene is not None else None

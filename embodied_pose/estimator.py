@@ -54,6 +54,29 @@ STAGES = ("mpg", "occupancy", "policy", "control", "frame")
 _FOOT_JOINTS = np.array([7, 8, 10, 11])  # L/R ankle, L/R foot
 
 
+#: frame rates the estimator accepts: the physics steps 1/fps per frame (1 fps: 450 substeps; 480: one)
+MIN_FPS, MAX_FPS = 1.0, 480.0
+
+
+def check_fps(fps: float) -> float:
+    """The frame rate, refused (EstimatorError) outside MIN_FPS..MAX_FPS: a wrong header or --fps. -> fps"""
+    value = float(fps)
+    if not (np.isfinite(value) and MIN_FPS <= value <= MAX_FPS):
+        raise EstimatorError(f"frame rate {fps:g} fps is outside {MIN_FPS:g}-{MAX_FPS:g} fps: the file's fps field or "
+                             "--fps is wrong (a video's frame rate, e.g. 25, 30 or 60)")
+    return value
+
+
+class EstimateInterrupted(KeyboardInterrupt):
+    """An interrupt (Ctrl-C) during `estimate_sequence`: `result` holds the frames done (``partial`` set),
+    `frames_total` the sequence's length. Uncaught, it is the interrupt it came from."""
+
+    def __init__(self, result: SequenceResult, frames_total: int) -> None:
+        super().__init__(f"interrupted after {len(result)} of {frames_total} frames")
+        self.result = result
+        self.frames_total = frames_total
+
+
 class EstimatorError(ValueError):
     """Inputs the estimator cannot work with (e.g. the person behind the camera)."""
 
@@ -368,6 +391,7 @@ def estimate_sequence(
     T = len(kp)
     if T == 0:
         raise EstimatorError("the keypoint sequence has no frames")
+    check_fps(fps)
     est = Estimator(camera, scene, body, cfg, fps=fps, keypoint_format=keypoint_format)
     if isinstance(init, str):
         if init != "auto":
@@ -385,11 +409,20 @@ def estimate_sequence(
         frames.append(first)
     if progress:
         progress(start + 1)
-    for t in range(start + 1, T):
-        frames.append(est.step(kp[t]))
-        if progress:
-            progress(1)
-    seconds = time.perf_counter() - compute_start
+    try:
+        for t in range(start + 1, T):
+            frames.append(est.step(kp[t]))
+            if progress:
+                progress(1)
+    except KeyboardInterrupt:  # an interrupt keeps the frames done: the caller may save them, marked partial
+        result = _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg, partial=True)
+        raise EstimateInterrupted(result, T) from None
+    return _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg)
+
+
+def _assemble(frames: list[FrameResult], start: int, seconds: float, fps: float, body: Body, cfg: EstimatorConfig,
+              *, partial: bool = False) -> SequenceResult:
+    """The SequenceResult of the frames estimated so far (frames before `start` repeat the initial pose)."""
     stepped = frames[start + 1:]
     timings = {s: float(np.mean([f.timings_ms[s] for f in stepped])) if stepped else 0.0 for s in STAGES}
     coasted = np.array([f.coasted for f in frames])
@@ -401,6 +434,7 @@ def estimate_sequence(
         residual_force=np.array([f.residual_force for f in frames]),
         visible=np.array([f.visible for f in frames]),
         reprojection_px=np.array([f.reprojection_px for f in frames]),
-        fps=len(stepped) / seconds if seconds > 0 else float("inf"), fps_input=float(fps), body=body,
+        fps=len(stepped) / seconds if seconds > 0 and stepped else float("nan"), fps_input=float(fps), body=body,
         init_frame=start, timings_ms=timings, config=json.loads(json.dumps(cfg.to_dict(), default=float)),
+        partial=partial,
     )

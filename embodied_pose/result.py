@@ -12,6 +12,8 @@ Result npz fields (T frames):
 - ``init_frame`` first estimated frame (earlier frames repeat the initial pose and count as coasted),
 - ``timings_ms`` JSON of the mean milliseconds per stage, ``config`` JSON of the configuration used,
 - ``height``, ``mass`` (+ optional ``segment_scale``, ``joint_offsets``): the body,
+- ``partial``: True when the estimate was interrupted (the frames are the first ones of the input, up to the
+  last one estimated),
 - ``format`` = "embodied-pose-result", ``version`` = 1.
 """
 
@@ -50,6 +52,7 @@ class SequenceResult:
     init_frame: int = 0
     timings_ms: dict = field(default_factory=dict)
     config: dict = field(default_factory=dict)
+    partial: bool = False
 
     def __len__(self) -> int:
         return len(self.pose)
@@ -67,9 +70,10 @@ class SequenceResult:
     def summary(self) -> dict[str, float]:
         """Counts and rates for display."""
         return {
-            "frames": len(self), "failed_frames": int(self.failed.sum()), "coasted_frames": int(self.coasted.sum()),
-            "estimate_fps": self.fps, "residual_force_mean": float(np.nanmean(self.residual_force)),
-            "reprojection_px": float(np.nanmean(self.reprojection_px)),
+            "frames": len(self), "partial": self.partial, "failed_frames": int(self.failed.sum()),
+            "coasted_frames": int(self.coasted.sum()),
+            "estimate_fps": self.fps, "residual_force_mean": _finite_mean(self.residual_force),
+            "reprojection_px": _finite_mean(self.reprojection_px),
         }
 
     def save(self, path: str | Path) -> None:
@@ -82,6 +86,7 @@ class SequenceResult:
             "fps": np.array(self.fps), "fps_input": np.array(self.fps_input), "init_frame": np.array(self.init_frame),
             "timings_ms": np.array(json.dumps(self.timings_ms)), "config": np.array(json.dumps(self.config)),
             "height": np.array(self.body.height), "mass": np.array(self.body.mass),
+            "partial": np.array(self.partial),
         }
         if self.body.segment_scale is not None:
             fields["segment_scale"] = self.body.segment_scale
@@ -90,6 +95,12 @@ class SequenceResult:
         from embodied_pose.atomic_io import write_npz_atomic
 
         write_npz_atomic(path, fields)  # whole or not at all: an interrupt never leaves half a result
+
+
+def _finite_mean(values: np.ndarray) -> float:
+    """Mean of the finite values, NaN (and no warning) when there is none."""
+    finite = np.asarray(values, float)[np.isfinite(values)]
+    return float(finite.mean()) if finite.size else float("nan")
 
 
 def load_result(path: str | Path) -> SequenceResult:
@@ -121,4 +132,5 @@ def load_result(path: str | Path) -> SequenceResult:
         body=body_from_npz(d, path), init_frame=int(d.get("init_frame", 0)),
         timings_ms=json.loads(str(d["timings_ms"])) if "timings_ms" in d else {},
         config=json.loads(str(d["config"])) if "config" in d else {},
+        partial=bool(d["partial"]) if "partial" in d else False,
     )

@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,10 @@ from embodied_pose.observe.keypoint_file import KeypointSequence
 from embodied_pose.orientation_tcn import check_orientation_name
 from embodied_pose.policy.learned import check_policy_name
 from embodied_pose.scene import Scene, load_scene
+
+if TYPE_CHECKING:
+    from embodied_pose.result import SequenceResult
+    from embodied_pose.video.frames import FrameSource
 
 # Fewer frames than this and a run has nothing to estimate.
 MIN_FRAMES = 2
@@ -186,18 +191,40 @@ def _bar(progress: bool, total: int, desc: str):  # noqa: ANN202 - tqdm type
     return tqdm(total=total, unit="frame", desc=desc, disable=not progress, dynamic_ncols=True)
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """An interrupt (Ctrl-C) during `run_video`; the message says what was saved."""
+
+
 def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None = None, *,
               echo: Callable[[str], None] = print) -> RunSummary:
     """Run the whole pipeline on one video file or image folder and write every output into out_dir.
 
+    out_dir is checked before any work (a file, an unwritable folder or the input folder itself are refused);
+    a run that fails before writing anything leaves no empty folder behind. An interrupt during the estimate
+    saves the frames done as a partial result.npz; during the renders it keeps result.npz and metrics.json
+    (both complete); either way it raises RunInterrupted saying which.
     -> RunSummary (also written into metrics.json under "run")
     """
+    from embodied_pose.output_paths import check_output_folder
+
+    out = Path(out_dir)
+    check_output_folder(out, "--out", (video,))
+    created = not out.exists()
+    try:
+        return _run_video(Path(video), out, options or RunOptions(), echo)
+    except BaseException:
+        if created and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()  # nothing was written: no empty folder left behind
+        raise
+
+
+def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], None]) -> RunSummary:
+    """`run_video` once its output folder is checked."""
     from embodied_pose.detect.cache import load_or_detect
+    from embodied_pose.estimator import EstimateInterrupted
     from embodied_pose.metrics.plausibility import plausibility_metrics, plausibility_series
     from embodied_pose.video.frames import open_frames
 
-    opts = options or RunOptions()
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name in OUTPUT_FILES:  # no stale outputs of an earlier run next to this one's
         (out / name).unlink(missing_ok=True)
@@ -256,11 +283,20 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
     files["camera"] = "camera.json"
 
     start = time.perf_counter()
-    with _bar(opts.progress, len(kp), "estimate") as bar:
-        config = EstimatorConfig(physics=opts.physics, kinematic_policy=opts.kinematic_policy,
-                                 root_orientation=opts.root_orientation)
-        result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=config, init="auto",
-                                   progress=bar.update, keypoint_format=seq.format)
+    try:
+        with _bar(opts.progress, len(kp), "estimate") as bar:
+            config = EstimatorConfig(physics=opts.physics, kinematic_policy=opts.kinematic_policy,
+                                     root_orientation=opts.root_orientation)
+            result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=config, init="auto",
+                                       progress=bar.update, keypoint_format=seq.format)
+    except EstimateInterrupted as stop:
+        stop.result.save(out / "result.npz")
+        raise RunInterrupted(f"interrupted after frame {len(stop.result) - 1} of {stop.frames_total}: the "
+                             f"{len(stop.result)} frames done are saved in {out / 'result.npz'}, marked partial; "
+                             "no metrics, renders or report") from None
+    except KeyboardInterrupt:
+        raise RunInterrupted(f"interrupted before the first frame was estimated: {out} holds the detections "
+                             "(keypoints.json) and the camera, no result") from None
     seconds["estimate"] = time.perf_counter() - start
     result.save(out / "result.npz")
     files["result"] = "result.npz"
@@ -288,7 +324,20 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
                                           "timings_ms": result.timings_ms})
 
     write_metrics()  # now: a failing render below must not lose the figures
+    try:
+        _write_pictures(out, opts, result, scene, camera, source, seq, series, metrics, summary, files, seconds,
+                        notes)
+    except KeyboardInterrupt:
+        raise RunInterrupted(f"interrupted while writing the exports, renders or report: {out / 'result.npz'} and "
+                             "metrics.json are complete; files not finished were not written") from None
+    write_metrics()
+    return summary
 
+
+def _write_pictures(out: Path, opts: RunOptions, result: SequenceResult, scene: Scene, camera: Camera,
+                    source: FrameSource, seq: KeypointSequence, series: dict, metrics: dict, summary: RunSummary,
+                    files: dict[str, str], seconds: dict[str, float], notes: list[str]) -> None:
+    """The exports, overlay.mp4, scene.mp4, plots and report.html of a run (`files`, `seconds`, `notes` grow)."""
     if opts.exports:
         from embodied_pose.export import ExportOptions, export_result
 
@@ -336,5 +385,3 @@ def run_video(video: str | Path, out_dir: str | Path, options: RunOptions | None
         files["viewer"] = "viewer/"
         write_report(out, title=f"embodied-pose: {source.path.name}", metrics=metrics, summary=shown, plots=plots,
                      videos=videos, notes=notes, viewer=viewer_section(viewer_data(result, scene, camera)))
-    write_metrics()
-    return summary

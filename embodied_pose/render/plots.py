@@ -20,6 +20,7 @@ lost (and, lighter, the coasted frames). Sizes in pixels are `TRAJECTORY_SIZE_PX
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -32,6 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
 from scipy.spatial import ConvexHull
 
+from embodied_pose.atomic_io import write_bytes_atomic
 from embodied_pose.body.rotations import axis_angle_to_matrix
 from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD
 from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE
@@ -414,6 +416,8 @@ def write_plots(out_dir: Path, result: SequenceResult, scene: Scene, series: dic
     paths = []
     for name in PLOT_FILES:
         path = out_dir / name
-        figures[name]().savefig(path, dpi=DPI, format="png")
+        buf = io.BytesIO()
+        figures[name]().savefig(buf, dpi=DPI, format="png")
+        write_bytes_atomic(path, buf.getvalue())  # whole or not at all
         paths.append(path)
     return paths

@@ -7,14 +7,18 @@ whole file has arrived). yuv420p needs an even width and height: a frame with an
 by one row and/or column that repeats its last row/column (the first frame fixes the size; every
 later frame must have the same one). Frames are never rescaled.
 
-Closing the writer finalises the file; leaving the ``with`` block on an exception also finalises it,
-so the frames written so far stay playable. Closing a writer that received no frame raises
-`VideoWriteError` (an mp4 without frames cannot exist).
+ffmpeg writes to a temporary name in the target's folder (``.NAME.XXXX.part.mp4``); closing the writer
+finalises that file and renames it to ``path``, so a reader sees a whole video or none. Leaving the ``with``
+block on an exception (an interrupt included) removes the temporary file: an earlier video at ``path`` stays
+as it was. Closing a writer that received no frame raises `VideoWriteError` (an mp4 without frames cannot
+exist).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -77,6 +81,7 @@ class Mp4Writer:
         self.video_size: tuple[int, int] | None = None
         self._gen: Any = None
         self._closed = False
+        self._tmp: Path | None = None
 
     # ------------------------------------------------------------------ context manager
     def __enter__(self) -> Mp4Writer:
@@ -87,8 +92,9 @@ class Mp4Writer:
     ) -> None:
         if exc_type is None:
             self.close()
-        else:  # keep what was written playable, and let the original exception through
+        else:  # whole or not at all: drop what was written, and let the original exception through
             self._finish(raise_errors=False)
+            self._discard()
 
     # ------------------------------------------------------------------ writing
     def _check_frame(self, frame: Any) -> np.ndarray:
@@ -115,8 +121,12 @@ class Mp4Writer:
             raise VideoWriteError(f"{self.path}: cannot create the output folder ({exc})") from None
         self.frame_size = size
         self.video_size = (size[0] + size[0] % 2, size[1] + size[1] % 2)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=f".part{self.path.suffix}",
+                                   dir=self.path.parent)
+        os.close(fd)
+        self._tmp = Path(tmp)
         self._gen = imageio_ffmpeg.write_frames(
-            str(self.path), self.video_size, fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
+            str(self._tmp), self.video_size, fps=self.fps, codec="libx264", pix_fmt_in="rgb24",
             pix_fmt_out="yuv420p", quality=None, macro_block_size=2, ffmpeg_log_level="error",
             output_params=["-crf", str(self.crf), "-preset", self.preset, "-movflags", "+faststart"],
         )
@@ -124,6 +134,7 @@ class Mp4Writer:
             self._gen.send(None)  # starts ffmpeg
         except Exception as exc:
             self._gen = None
+            self._discard()
             raise VideoWriteError(f"{self.path}: cannot start ffmpeg ({exc})") from None
 
     def write(self, frame: np.ndarray) -> None:
@@ -139,6 +150,7 @@ class Mp4Writer:
         except Exception as exc:
             index = self.frames_written
             self._finish(raise_errors=False)
+            self._discard()
             raise VideoWriteError(f"{self.path}: frame {index}: ffmpeg failed ({str(exc).strip()[:500]})") from None
         self.frames_written += 1
 
@@ -153,11 +165,28 @@ class Mp4Writer:
             if raise_errors:
                 raise VideoWriteError(f"{self.path}: ffmpeg failed to finish the file ({exc})") from None
 
+    def _discard(self) -> None:
+        """Remove the temporary file (nothing reaches `path`)."""
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
+
     def close(self) -> None:
-        """Finalise the file. Raises VideoWriteError when no frame was written (idempotent otherwise)."""
+        """Finalise the file and move it to `path`. Raises VideoWriteError when no frame was written
+        (idempotent otherwise)."""
         if self._closed:
             return
         if self._gen is None:
             self._closed = True
             raise VideoWriteError(f"{self.path}: no frames were written, so no video was created")
-        self._finish(raise_errors=True)
+        try:
+            self._finish(raise_errors=True)
+        except BaseException:
+            self._discard()
+            raise
+        assert self._tmp is not None
+        from embodied_pose.atomic_io import new_file_mode
+
+        os.chmod(self._tmp, new_file_mode())  # mkstemp made it 0600
+        os.replace(self._tmp, self.path)
+        self._tmp = None

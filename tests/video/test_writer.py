@@ -70,14 +70,21 @@ def test_odd_sizes_are_padded_to_even(tmp_path):
     assert even_frame(even) is even
 
 
-def test_frames_written_before_an_exception_stay_playable(tmp_path):
-    path = tmp_path / "partial.mp4"
-    with pytest.raises(RuntimeError, match="boom"), Mp4Writer(path, fps=30) as writer:
-        for f in _frames(4, 32, 32):
+def test_an_exception_leaves_no_half_video_and_the_old_one_untouched(tmp_path):
+    path = tmp_path / "video.mp4"
+    with Mp4Writer(path, fps=30) as writer:
+        for f in _frames(3, 32, 32):
             writer.write(f)
-        raise RuntimeError("boom")
+    before = path.read_bytes()
+    for interrupt in (RuntimeError("boom"), KeyboardInterrupt()):
+        with pytest.raises(type(interrupt)), Mp4Writer(path, fps=30) as writer:
+            for f in _frames(4, 32, 32):
+                writer.write(f)
+            raise interrupt
+        assert path.read_bytes() == before
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]  # no temporary file left
     back, _ = _read_back(path)
-    assert len(back) == 4
+    assert len(back) == 3
 
 
 def test_bad_frames_raise_clear_errors(tmp_path):

@@ -1,0 +1,99 @@
+"""Input that loads but cannot be right: flagged in one line each, with the frames it concerns.
+
+Keypoints far outside the image (a detector's or a converter's garbage, or pixels of another resolution) and
+non-finite coordinates with a confidence become missing points, and say so; a start pose inside the furniture
+or under the floor is reported. Each function returns the warnings (a list of lines), which the commands print
+and write to their JSON.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from embodied_pose.body.kinematics import forward_kinematics
+from embodied_pose.body.skeleton import JOINT_NAMES, Body
+from embodied_pose.export.axes import frame_ranges
+from embodied_pose.scene import Scene
+
+__all__ = ["MAX_ROOT_SPEED", "OUTSIDE_MARGIN", "START_PENETRATION_M", "keypoint_warnings", "motion_warnings",
+           "start_pose_penetration"]
+
+#: faster than a sprinter (m/s): a root moving so fast between frames is a unit, axis or file error
+MAX_ROOT_SPEED = 12.0
+#: a clip whose root travels further than this (m) is not a capture in one room
+MAX_ROOT_TRAVEL = 200.0
+
+#: a keypoint further outside the image than this fraction of the image's size is not an observation
+OUTSIDE_MARGIN = 0.5
+#: a start pose whose joints are deeper than this inside furniture or under the floor is reported (m)
+START_PENETRATION_M = 0.05
+
+
+def keypoint_warnings(kp: np.ndarray, width: int, height: int, source: str) -> list[str]:
+    """Turn unusable keypoints into missing ones (in place) and describe them.
+
+    kp: (T, K, 3) pixels + confidence, changed in place: a point with a non-finite coordinate but a confidence,
+    or one more than OUTSIDE_MARGIN of the image size outside it, gets NaN pixels and confidence 0.
+    -> warnings, one line per kind of problem, naming the file, the count and the frames
+    """
+    xy, conf = kp[..., :2], kp[..., 2]
+    confident = np.isfinite(conf) & (conf > 0)
+    finite = np.isfinite(xy).all(axis=-1)
+    non_finite = np.isinf(xy).any(axis=-1) | (~finite & confident)  # NaN with no confidence: simply missing
+    with np.errstate(invalid="ignore"):
+        mx, my = OUTSIDE_MARGIN * width, OUTSIDE_MARGIN * height
+        far = finite & confident & ((xy[..., 0] < -mx) | (xy[..., 0] > width + mx) | (xy[..., 1] < -my)
+                                    | (xy[..., 1] > height + my))
+    warnings = []
+    for mask, what in ((non_finite, "have infinite or non-finite pixel coordinates"),
+                       (far, f"lie far outside the {width}x{height} image (beyond {OUTSIDE_MARGIN:.0%} of its size)")):
+        if mask.any():
+            frames = mask.any(axis=1)
+            warnings.append(f"{source}: {int(mask.sum())} keypoints in {int(frames.sum())} frames {what}; left out "
+                            f"as missing (frames {frame_ranges(frames)})")
+            kp[mask] = [np.nan, np.nan, 0.0]
+    if np.isfinite(conf).all() and (conf > 1.0 + 1e-6).any():
+        frames = (conf > 1.0 + 1e-6).any(axis=1)
+        warnings.append(f"{source}: confidences above 1 in {int(frames.sum())} frames (frames {frame_ranges(frames)});"
+                        " read as certain")
+    return warnings
+
+
+def start_pose_penetration(body: Body, pose: np.ndarray, scene: Scene) -> str | None:
+    """How deep the start pose's joints are inside furniture or under the floor, when deeper than
+    START_PENETRATION_M. pose: (75,) -> e.g. "12 cm inside box 'desk' (joint L_knee)", or None."""
+    from embodied_pose.scene.sdf import primitive_sdf
+
+    joints = forward_kinematics(body, np.asarray(pose, float)).joints  # (24, 3)
+    worst = None
+    if scene.floor and joints[:, 2].min() < -START_PENETRATION_M:
+        j = int(np.argmin(joints[:, 2]))
+        worst = (-float(joints[j, 2]), f"under the floor (joint {JOINT_NAMES[j]})")
+    for k, prim in enumerate(scene.primitives):
+        d = primitive_sdf(prim, joints)
+        j = int(np.argmin(d))
+        if d[j] < -START_PENETRATION_M and (worst is None or -d[j] > worst[0]):
+            name = f"{prim.kind} {prim.name!r}" if prim.name else f"{prim.kind} {k}"
+            worst = (-float(d[j]), f"inside {name} (joint {JOINT_NAMES[j]})")
+    if worst is None:
+        return None
+    return f"{100 * worst[0]:.0f} cm {worst[1]}; the simulation will push the body out"
+
+
+def motion_warnings(joints: np.ndarray, fps: float, source: str) -> list[str]:
+    """A retargeted motion that cannot be a person in a room: a root faster than MAX_ROOT_SPEED between frames,
+    or travelling further than MAX_ROOT_TRAVEL in all. joints: (T, 24, 3) metres -> warnings (lines)"""
+    root = np.asarray(joints, float)[:, 0]
+    warnings = []
+    if len(root) > 1:
+        speed = np.linalg.norm(np.diff(root, axis=0), axis=1) * fps  # (T-1,) m/s
+        fast = speed > MAX_ROOT_SPEED
+        if fast.any():
+            warnings.append(f"{source}: the root moves faster than {MAX_ROOT_SPEED:g} m/s in {int(fast.sum())} frames "
+                            f"(up to {speed.max():.3g} m/s; frames {frame_ranges(np.r_[False, fast])}): a wrong unit, "
+                            "axis or jump in the file?")
+        travel = float(np.sum(speed) / fps)
+        if travel > MAX_ROOT_TRAVEL:
+            warnings.append(f"{source}: the root travels {travel / 1000:.3g} km in {len(root) / fps:.1f} s, not a "
+                            "capture in one room (check --unit)")
+    return warnings
