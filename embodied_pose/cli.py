@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 import numpy as np
 
 from embodied_pose.json_output import write_json
+
+if TYPE_CHECKING:
+    from embodied_pose.camera import Camera
 
 
 class _CleanErrors(click.Group):
@@ -45,6 +49,23 @@ def _check_out(path: str, option: str, inputs: tuple[str | None, ...] = ()) -> N
     note = check_output_file(path, option, inputs)
     if note:
         click.echo(f"note: {note}")
+
+
+def _one_camera(path: str, name: str | None) -> Camera:
+    """The camera of a calibration file: its only one, or the one called `name` (a file with several needs one:
+    the names are listed)."""
+    from embodied_pose.camera import load_cameras
+
+    cameras = load_cameras(path)
+    if name is None and len(cameras) > 1:
+        raise click.ClickException(f"{path} holds {len(cameras)} cameras ({', '.join(cameras)}): pick one with "
+                                   "--camera-name")
+    if name is not None and name not in cameras:
+        raise click.ClickException(f"{path}: no camera named {name!r}; available: {', '.join(cameras)}")
+    return cameras[name] if name is not None else next(iter(cameras.values()))
+
+
+_CAMERA_NAME = click.option("--camera-name", help="Which camera of a calibration file that holds several.")
 
 
 def _require_suffix(path: str, option: str, suffixes: tuple[str, ...]) -> None:
@@ -103,10 +124,11 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Keypoints file (.json or .npz).")
 @click.option("--camera-out", type=click.Path(dir_okay=False),
               help="Where to write the camera (default: next to --out).")
+@_CAMERA_NAME
 def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: bool, place: bool, seed: int,
-          out: str, camera_out: str | None) -> None:
+          out: str, camera_out: str | None, camera_name: str | None) -> None:
     """Synthesise corrupted 2D keypoints of a motion seen by a camera in a scene."""
-    from embodied_pose.camera import load_camera, save_camera
+    from embodied_pose.camera import save_camera
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.motion.placement import place_in_scene
     from embodied_pose.observe.keypoint_file import save_keypoints
@@ -132,7 +154,7 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
         if frac < 1.0:
             click.echo(f"warning: the best camera found keeps the whole body in view in {frac:.0%} of frames")
     else:
-        camera = load_camera(camera_path)
+        camera = _one_camera(camera_path, camera_name)
         frac = float(np.mean(frames_in_view(camera, motion.joints())))
         if frac == 0.0:
             raise click.ClickException(f"{camera_path}: the camera never sees the whole body of {motion_path} "
@@ -244,16 +266,16 @@ def _load_init_pose(path: str) -> np.ndarray:
                    "or a TCN weights .npz file.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Result npz to write.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
+@_CAMERA_NAME
 def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None,
              body_path: str | None, init: str, physics: bool, kinematic_policy: str, root_orientation: str, out: str,
-             json_out: str | None) -> None:
+             json_out: str | None, camera_name: str | None) -> None:
     """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
     from tqdm import tqdm
 
     from embodied_pose.body import Body
-    from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
-    from embodied_pose.input_checks import keypoint_warnings, start_pose_penetration
+    from embodied_pose.input_checks import fit_warnings, keypoint_warnings, start_pose_penetration
     from embodied_pose.observe.keypoint_file import load_keypoints
     from embodied_pose.orientation_tcn import check_orientation_name
     from embodied_pose.output_paths import check_output_file
@@ -267,7 +289,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     if replaced:
         click.echo(f"note: {replaced}")
     seq = load_keypoints(keypoints_path)
-    camera = load_camera(camera_path)
+    camera = _one_camera(camera_path, camera_name)
     check_policy_name(kinematic_policy)  # a bad weights file fails before any work
     check_orientation_name(root_orientation)
     if (seq.width, seq.height) != (camera.width, camera.height):
@@ -308,6 +330,9 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
         click.echo(f"interrupted before the first frame was estimated: nothing saved, {out} not written", err=True)
         sys.exit(130)
     result.save(out)
+    for line in fit_warnings(result.reprojection_px, result.coasted, camera.width, camera.height):
+        warnings.append(line)
+        click.echo(f"warning: {line}")
     summary = result.summary()
     summary.update(empty_frames=len(seq.empty_frames), frames_with_missing_points=int(bad.any(axis=1).sum()),
                    init_frame=result.init_frame, timings_ms=result.timings_ms, out=out, warnings=warnings)
@@ -421,10 +446,10 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
 @click.option("--allow-unobserved", is_flag=True,
               help="Write coasted or failed frames as estimated (BVH cannot mark them; TRC leaves them empty).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write what was exported as JSON.")
+@_CAMERA_NAME
 def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: str | None, camera_path: str | None,
-               allow_unobserved: bool, json_out: str | None) -> None:
+               allow_unobserved: bool, json_out: str | None, camera_name: str | None) -> None:
     """Export an estimate (result.npz) for another tool: BVH, glTF 2.0 (.glb), OpenSim TRC or SMPL-style npz."""
-    from embodied_pose.camera import load_camera
     from embodied_pose.export import ExportOptions, check_format, export_result
     from embodied_pose.result import load_result
     from embodied_pose.scene import load_scene
@@ -441,7 +466,7 @@ def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: 
         beside = Path(result_path).with_name("camera.json")
         if camera_path is None and beside.is_file():
             camera_path = str(beside)
-        camera = load_camera(camera_path) if camera_path is not None else None
+        camera = _one_camera(camera_path, camera_name) if camera_path is not None else None
     notes = export_result(result, fmt, out, options, scene=the_scene, camera=camera, source=result_path)
     if fmt == "gltf" and the_scene is None:
         notes.append("no --scene: the glTF file has the body and the camera, no furniture")

@@ -15,9 +15,12 @@ from embodied_pose.body.skeleton import JOINT_NAMES, Body
 from embodied_pose.export.axes import frame_ranges
 from embodied_pose.scene import Scene
 
-__all__ = ["MAX_ROOT_SPEED", "OUTSIDE_MARGIN", "START_PENETRATION_M", "keypoint_warnings", "motion_warnings",
-           "start_pose_penetration"]
+__all__ = ["MAX_REPROJECTION_FRACTION", "MAX_ROOT_SPEED", "OUTSIDE_MARGIN", "START_PENETRATION_M", "fit_warnings",
+           "keypoint_warnings", "motion_warnings", "start_pose_penetration"]
 
+#: an estimate whose median reprojection error exceeds this fraction of the image diagonal does not fit its
+#: keypoints: the camera is wrong (looks away, another room's calibration) or the keypoints are another image's
+MAX_REPROJECTION_FRACTION = 0.04
 #: faster than a sprinter (m/s): a root moving so fast between frames is a unit, axis or file error
 MAX_ROOT_SPEED = 12.0
 #: a clip whose root travels further than this (m) is not a capture in one room
@@ -97,3 +100,18 @@ def motion_warnings(joints: np.ndarray, fps: float, source: str) -> list[str]:
             warnings.append(f"{source}: the root travels {travel / 1000:.3g} km in {len(root) / fps:.1f} s, not a "
                             "capture in one room (check --unit)")
     return warnings
+
+
+def fit_warnings(reprojection_px: np.ndarray, coasted: np.ndarray, width: int, height: int) -> list[str]:
+    """An estimate that does not fit its keypoints: median reprojection error (over the steered frames) above
+    MAX_REPROJECTION_FRACTION of the image diagonal. reprojection_px, coasted: (T,) -> warnings (lines)"""
+    err = np.asarray(reprojection_px, float)[~np.asarray(coasted, bool)]
+    err = err[np.isfinite(err)]
+    if err.size == 0:
+        return []
+    median, diagonal = float(np.median(err)), float(np.hypot(width, height))
+    if median <= MAX_REPROJECTION_FRACTION * diagonal:
+        return []
+    return [f"the estimate does not fit the keypoints (median reprojection error {median:.0f} px, "
+            f"{median / diagonal:.0%} of the image diagonal): check the camera (one that looks away from the "
+            "person, or another room's calibration) and that the keypoints are for its image size"]

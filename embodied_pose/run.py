@@ -303,6 +303,9 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     if result.init_frame > 0:
         notes.append(f"the estimate starts at frame {result.init_frame}, the first with {need}+ keypoints; the "
                      "frames before repeat its pose and are left out of the metrics")
+    from embodied_pose.input_checks import fit_warnings
+
+    notes += fit_warnings(result.reprojection_px, result.coasted, camera.width, camera.height)
     coasted_after = int(result.coasted[result.init_frame + 1:].sum())
     if coasted_after:
         notes.append(f"the body coasted (too few keypoints to steer it) through {coasted_after} frames after the start")

@@ -235,3 +235,35 @@ def test_an_interrupted_estimate_saves_the_frames_done_marked_partial(observed, 
     result = load_result(out)
     assert result.partial and 50 <= len(result) < 2580
     assert np.isfinite(result.joints).all()
+
+
+def test_a_camera_that_looks_away_is_flagged(observed, tmp_path):
+    from embodied_pose.camera import Camera, load_camera, save_camera
+
+    folder, _ = observed
+    cam = load_camera(folder / "kp.camera.json")
+    turned = np.diag([-1.0, 1.0, -1.0]) @ cam.R  # turned about its image's vertical: it looks the other way
+    save_camera(Camera(K=cam.K, R=turned, t=-turned @ cam.center, width=cam.width, height=cam.height),
+                tmp_path / "away.json")
+    res = CliRunner().invoke(main, ["estimate", "--keypoints", str(folder / "kp.json"), "--camera",
+                                    str(tmp_path / "away.json"), "--scene", "office", "--no-physics",
+                                    "--out", str(tmp_path / "a.npz"), "--json", str(tmp_path / "a.json")])
+    assert res.exit_code == 0 and "does not fit the keypoints" in res.output, res.output
+    assert any("does not fit" in w for w in json.loads((tmp_path / "a.json").read_text())["warnings"])
+    right = _estimate(folder, folder / "kp.json", tmp_path / "b.npz")
+    assert "does not fit" not in right.output
+
+
+def test_a_calibration_with_several_cameras_needs_a_name(observed, tmp_path):
+    from embodied_pose.camera import load_camera, save_cameras
+
+    folder, _ = observed
+    cam = load_camera(folder / "kp.camera.json")
+    save_cameras({"cam_01": cam, "cam_02": cam}, tmp_path / "rig.toml")
+    args = ["estimate", "--keypoints", str(folder / "kp.json"), "--camera", str(tmp_path / "rig.toml"),
+            "--no-physics", "--out", str(tmp_path / "r.npz")]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 1 and "holds 2 cameras (cam_01, cam_02): pick one with --camera-name" in res.output
+    res = CliRunner().invoke(main, [*args, "--camera-name", "cam_03"])
+    assert res.exit_code == 1 and "no camera named 'cam_03'" in res.output
+    assert CliRunner().invoke(main, [*args, "--camera-name", "cam_02"]).exit_code == 0

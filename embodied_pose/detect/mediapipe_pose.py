@@ -24,7 +24,10 @@ mediapipe writes a few lines of its own (TensorFlow Lite, absl) to stderr when a
 from __future__ import annotations
 
 import os
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -86,6 +89,26 @@ class DetectorSettings:
         }
 
 
+@contextmanager
+def _native_stderr_silenced() -> Iterator[None]:
+    """Point file descriptor 2 at /dev/null for the block (native libraries' log lines; Python's own stderr is
+    flushed first and restored after)."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no fd 2 (an embedded interpreter): nothing to silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
 class BlazePose:
     """One mediapipe legacy Pose graph (model_complexity=1) run on a window of RGB frames.
 
@@ -115,7 +138,11 @@ class BlazePose:
         if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
             raise DetectorError(f"window {window} is not inside the {w} x {h} image")
         crop = np.ascontiguousarray(image[y0:y1, x0:x1])
-        result = self._pose.process(crop)
+        if self._fresh:  # a new graph logs TFLite / absl start-up lines straight to fd 2: not the user's business
+            with _native_stderr_silenced():
+                result = self._pose.process(crop)
+        else:
+            result = self._pose.process(crop)
         self._fresh = False
         if result.pose_landmarks is None:
             return None
