@@ -31,7 +31,7 @@ RUN_RECORD = "run.json"
 RUN_RECORD_KIND = "embodied-pose run record"
 #: the columns of summary.csv, in order
 SUMMARY_COLUMNS = ("video", "folder", "status", "frames", "detected_frames", "init_frame", "coasted_frames",
-                   "failed_frames", "estimator_fps", "detector_fps", "seconds", "report", "message")
+                   "coasted_after_start", "failed_frames", "estimator_fps", "detector_fps", "seconds", "report", "message")
 
 
 def batch_inputs(paths: Sequence[str | Path]) -> list[Path] | None:
@@ -119,6 +119,7 @@ def run_one(options: RunOptions, job: _Job) -> dict:
     write_text_atomic(job.folder / "run.log", "\n".join(lines) + "\n")
     row.update(status="done", frames=summary.frames, detected_frames=summary.detected_frames,
                init_frame=summary.init_frame, coasted_frames=summary.coasted_frames,
+               coasted_after_start=summary.coasted_after_start,
                failed_frames=summary.failed_frames, estimator_fps=summary.estimator_fps,
                detector_fps=summary.detector_fps, seconds=time.perf_counter() - start,
                report=f"{job.folder.name}/report.html" if "report" in summary.files else "",

@@ -120,7 +120,7 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
 @click.option("--camera", "camera_path", type=click.Path(exists=True, dir_okay=False), help="Camera file.")
 @click.option("--random-camera", is_flag=True, help="Sample a camera that keeps the person in view.")
 @click.option("--place/--no-place", default=False, help="First move the motion to a free spot in the scene.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Keypoints file (.json or .npz).")
 @click.option("--camera-out", type=click.Path(dir_okay=False),
               help="Where to write the camera (default: next to --out).")
@@ -424,8 +424,10 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
     cached = " (cached detections)" if summary.detector_cached else ""
     click.echo(f"detector: a person in {summary.detected_frames}/{summary.frames} frames, "
                f"{summary.detector_fps:.1f} frames/s{cached}")
+    before = f" (frames 0-{summary.init_frame - 1} before it repeat its pose)" if summary.init_frame else ""
     click.echo(f"estimator: {summary.estimator_fps:.0f} frames/s (detector excluded), balance lost in "
-               f"{summary.failed_frames} frames, coasted {summary.coasted_frames} (from frame {summary.init_frame})")
+               f"{summary.failed_frames} frames, coasted {summary.coasted_after_start} after the start at frame "
+               f"{summary.init_frame}{before}")
     click.echo(f"wrote {', '.join(summary.files.values())} in {out_dir}")
     _write_json(json_out, summary.to_dict())
 
@@ -480,7 +482,7 @@ def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: 
 @main.command()
 @click.option("--out", "out_dir", default="out/demo", show_default=True, type=click.Path(file_okay=False))
 @click.option("--scene", default="office", show_default=True, help="Scene for the demo.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 def demo(out_dir: str, scene: str, seed: int) -> None:
     """The embedded default: retarget the shipped CMU walk, place it in a room, observe it, evaluate."""
     from embodied_pose.demo import run_demo

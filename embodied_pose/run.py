@@ -116,6 +116,7 @@ class RunSummary:
     seconds: dict[str, float] = field(default_factory=dict)
     files: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    coasted_after_start: int = 0
 
     def to_dict(self) -> dict:
         """JSON-ready dict."""
@@ -123,7 +124,8 @@ class RunSummary:
             "frames": self.frames, "detected_frames": self.detected_frames,
             "frames_without_person": len(self.frames_without_person),
             "frames_without_person_indices": self.frames_without_person, "init_frame": self.init_frame,
-            "coasted_frames": self.coasted_frames, "failed_frames": self.failed_frames,
+            "coasted_frames": self.coasted_frames, "coasted_after_start": self.coasted_after_start,
+            "failed_frames": self.failed_frames,
             "detector_fps": self.detector_fps, "detector_cached": self.detector_cached,
             "estimator_fps": self.estimator_fps, "camera_source": self.camera_source,
             "seconds": self.seconds, "files": self.files, "notes": self.notes,
@@ -318,7 +320,7 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
         init_frame=result.init_frame, coasted_frames=int(result.coasted.sum()),
         failed_frames=int(result.failed.sum()), detector_fps=detector_fps, detector_cached=cached,
         estimator_fps=float(result.fps), camera_source=str(camera_figures["source"]), seconds=seconds, files=files,
-        notes=notes,
+        notes=notes, coasted_after_start=coasted_after,
     )
 
     def write_metrics() -> None:
