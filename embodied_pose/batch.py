@@ -31,7 +31,8 @@ RUN_RECORD = "run.json"
 RUN_RECORD_KIND = "embodied-pose run record"
 #: the columns of summary.csv, in order
 SUMMARY_COLUMNS = ("video", "folder", "status", "frames", "detected_frames", "init_frame", "coasted_frames",
-                   "coasted_after_start", "failed_frames", "estimator_fps", "detector_fps", "seconds", "report", "message")
+                   "coasted_after_start", "failed_frames", "estimator_fps", "detector_fps", "seconds", "report",
+                   "message")
 
 
 def batch_inputs(paths: Sequence[str | Path]) -> list[Path] | None:
