@@ -5,7 +5,10 @@ units there too). Unavailable metrics (no pose for the surface, no scene, no fai
 residual forces, no scene point cloud) are NaN, so every dict has the same keys. Frames where the
 prediction or the ground truth (or pred_pose) is not finite are skipped everywhere and counted in
 ``frames_skipped``; second differences and frame pairs that touch a skipped frame are dropped.
-Errors are computed on every evaluated frame, including frames flagged as failed.
+Errors are computed on every evaluated frame, including frames flagged as failed. A sequence with no
+frame to evaluate is an `EvaluationError` (its figures would cover nothing, and SR would read 1).
+The surface metrics (penetration, limb overlap, ACD) are computed a block of frames at a time
+(`embodied_pose.metrics.surface_frames`), so memory stays flat in the number of frames and in the scene's size.
 
 To aggregate over a data set, average the per-sequence dicts (weighted by ``frames`` for the
 per-frame metrics); the mean of ``SR`` over sequences is the paper's success rate.
@@ -19,15 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from embodied_pose.body.kinematics import forward_kinematics, keypoints_from_joints
+from embodied_pose.body.kinematics import keypoints_from_joints
 from embodied_pose.body.skeleton import Body
-from embodied_pose.body.surface import capsules_world, surface_points_local, surface_points_world
 from embodied_pose.metrics.distance import chamfer_one_way
 from embodied_pose.metrics.joints import ROOT_JOINT, ROOT_KEYPOINT, a_mpjpe, mpjpe, pa_mpjpe
-from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, floor_distance, penetration
+from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, penetration_summary, scene_penetration_sdf
 from embodied_pose.metrics.physics import residual_force_stats, success_rate
-from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE, self_penetration
+from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE, overlap_summary
 from embodied_pose.metrics.smoothness import acceleration, acceleration_error, contact_heights, foot_skating
+from embodied_pose.metrics.surface_frames import surface_frames
 
 #: metric name -> unit, in table order
 METRIC_UNITS: dict[str, str] = {
@@ -90,13 +93,35 @@ METRIC_DESCRIPTIONS: dict[str, str] = {
 _NAN = float("nan")
 
 
+class EvaluationError(ValueError):
+    """Nothing to evaluate: no frame where the prediction (and the ground truth, and pred_pose) is finite. The
+    message is one line naming the array(s) and how many of their frames are finite."""
+
+
+def _nothing_to_evaluate(pred: np.ndarray, gt: np.ndarray | None, pose: np.ndarray | None) -> str:
+    """The one-line message of an EvaluationError for arrays that have no finite frame in common."""
+    T = len(pred)
+    if T == 0:
+        return "nothing to evaluate: pred_joints has no frames"
+    finite = {"pred_joints": int(np.all(np.isfinite(pred), axis=(1, 2)).sum())}
+    if gt is not None:
+        finite["gt_joints"] = int(np.all(np.isfinite(gt), axis=(1, 2)).sum())
+    if pose is not None:
+        finite["pred_pose"] = int(np.all(np.isfinite(pose), axis=1).sum())
+    empty = [name for name, n in finite.items() if n == 0]
+    if empty:
+        names = " and ".join(empty)
+        return f"nothing to evaluate: {names} {'is' if len(empty) == 1 else 'are'} finite in 0 of {T} frames"
+    counts = ", ".join(f"{name} in {n}" for name, n in finite.items())
+    return f"nothing to evaluate: no frame where {' and '.join(finite)} are all finite ({counts} of {T} frames)"
+
+
 def _resolve_scene_sdf(scene_sdf: Any) -> Callable[[np.ndarray], np.ndarray] | None:
-    """A callable SDF without the floor: the callable itself, or a Scene through the scene package."""
+    """A callable SDF without the floor for the penetration depths: the callable itself, or a Scene through the
+    scene package (`scene_penetration_sdf`: clipped at 0, which changes no depth and skips far primitives)."""
     if scene_sdf is None or callable(scene_sdf):
         return scene_sdf
-    from embodied_pose.scene.sdf import scene_sdf_without_floor  # optional dependency
-
-    return lambda points: scene_sdf_without_floor(scene_sdf, points)
+    return scene_penetration_sdf(scene_sdf)
 
 
 def evaluate(
@@ -129,6 +154,8 @@ def evaluate(
     foot heights + 3 cm); n_surface_per_capsule: surface sampling density; limb_overlap_tolerance:
     metres, deeper left-right limb capsule overlaps count in limb_overlap_freq (`self_penetration`).
     -> dict[str, float]
+    Raises ValueError for arrays of the wrong shape, and EvaluationError (a ValueError) when no frame is finite
+    in all of pred_joints, gt_joints and pred_pose (the metrics would cover 0 frames: SR 1 of nothing).
     """
     pred = np.asarray(pred_joints, dtype=float)
     has_gt = gt_joints is not None
@@ -151,6 +178,8 @@ def evaluate(
         if pose.shape != (T, 75):
             raise ValueError(f"pred_pose must be (T, 75) = ({T}, 75), got {pose.shape}")
         valid &= np.all(np.isfinite(pose), axis=1)
+    if not valid.any():
+        raise EvaluationError(_nothing_to_evaluate(pred, gt if has_gt else None, pose))
     out: dict[str, float] = dict.fromkeys(METRIC_UNITS, _NAN)
     out["frames"] = float(valid.sum())
     out["frames_skipped"] = float(T - valid.sum())
@@ -176,24 +205,9 @@ def evaluate(
     skate = foot_skating(pred_nan, fps, contact_height)
     out["foot_skate_mm"] = skate.mean if T > 1 else _NAN
 
-    # surface metrics need the pose
-    if pose is not None and valid.any():
-        kin = forward_kinematics(body, pose[valid])
-        local, index = surface_points_local(body, n_surface_per_capsule)
-        surface = surface_points_world(body, kin, local, index)
-        ground = penetration(surface, floor_distance, penetration_threshold)
-        out["ground_pen_freq"] = ground["frequency"]
-        out["ground_pen_mm"] = ground["mean_depth_mm"]
-        out["ground_pen_mm_penetrating"] = ground["mean_depth_penetrating_mm"]
-        limbs = self_penetration(kin, body, limb_overlap_tolerance)
-        out["limb_overlap_freq"] = limbs["frequency"]
-        out["limb_overlap_mm"] = limbs["mean_depth_mm"]
-        sdf = _resolve_scene_sdf(scene_sdf)
-        if sdf is not None:
-            scene = penetration(surface, sdf, penetration_threshold)
-            out["scene_pen_freq"] = scene["frequency"]
-            out["scene_pen_mm"] = scene["mean_depth_mm"]
-            out["scene_pen_mm_penetrating"] = scene["mean_depth_penetrating_mm"]
+    # surface metrics need the pose; computed a block of frames at a time (`surface_frames`)
+    if pose is not None:
+        cloud = None
         if scene_points is not None:
             cloud = np.asarray(scene_points, dtype=float)
             if cloud.ndim not in (2, 3) or cloud.shape[-1] != 3:
@@ -202,7 +216,22 @@ def evaluate(
                 if cloud.shape[0] != T:
                     raise ValueError(f"scene_points (T, P, 3) must have T = {T}, got {cloud.shape}")
                 cloud = cloud[valid]
-            out["ACD"] = chamfer_one_way(cloud, capsules_world(body, kin)).mean
+        frames = surface_frames(body, pose[valid], scene_sdf=_resolve_scene_sdf(scene_sdf),
+                                n_surface_per_capsule=n_surface_per_capsule)
+        ground = penetration_summary(frames.ground, penetration_threshold)
+        out["ground_pen_freq"] = ground["frequency"]
+        out["ground_pen_mm"] = ground["mean_depth_mm"]
+        out["ground_pen_mm_penetrating"] = ground["mean_depth_penetrating_mm"]
+        limbs = overlap_summary(frames.limbs, limb_overlap_tolerance)
+        out["limb_overlap_freq"] = limbs["frequency"]
+        out["limb_overlap_mm"] = limbs["mean_depth_mm"]
+        if frames.scene is not None:
+            scene = penetration_summary(frames.scene, penetration_threshold)
+            out["scene_pen_freq"] = scene["frequency"]
+            out["scene_pen_mm"] = scene["mean_depth_mm"]
+            out["scene_pen_mm_penetrating"] = scene["mean_depth_penetrating_mm"]
+        if cloud is not None:
+            out["ACD"] = chamfer_one_way(cloud, frames.capsules).mean
 
     if failed is not None:
         f = np.asarray(failed, dtype=bool)

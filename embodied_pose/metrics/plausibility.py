@@ -38,17 +38,15 @@ from typing import Any
 
 import numpy as np
 
-from embodied_pose.body.kinematics import forward_kinematics
-from embodied_pose.body.surface import surface_points_local, surface_points_world
 from embodied_pose.metrics.common import MM_PER_M, finite_mean
 from embodied_pose.metrics.evaluate import METRIC_DESCRIPTIONS, METRIC_UNITS, evaluate
-from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, floor_distance, penetration_depth
+from embodied_pose.metrics.penetration import PENETRATION_THRESHOLD, scene_penetration_sdf
 from embodied_pose.metrics.physics import success_rate
-from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE, limb_overlap
+from embodied_pose.metrics.self_penetration import LIMB_OVERLAP_TOLERANCE
 from embodied_pose.metrics.smoothness import FOOT_JOINTS, acceleration, contact_heights, foot_skating
+from embodied_pose.metrics.surface_frames import surface_frames
 from embodied_pose.result import SequenceResult
 from embodied_pose.scene.primitives import Scene
-from embodied_pose.scene.sdf import scene_sdf_without_floor
 
 __all__ = [
     "GROUND_TRUTH_FREE", "PLAUSIBILITY_DESCRIPTIONS", "PLAUSIBILITY_UNITS", "SERIES_UNITS", "PlausibilityError",
@@ -172,14 +170,12 @@ def plausibility_series(
     ground = np.full(T, np.nan)
     scene_depth = np.full(T, np.nan)
     limbs = np.full(T, np.nan)
-    if valid.any():
-        body = result.body
-        kin = forward_kinematics(body, pose[valid])
-        local, index = surface_points_local(body, n_surface_per_capsule)
-        surface = surface_points_world(body, kin, local, index)
-        ground[valid] = penetration_depth(surface, floor_distance) * MM_PER_M
-        scene_depth[valid] = penetration_depth(surface, lambda p: scene_sdf_without_floor(scene, p)) * MM_PER_M
-        limbs[valid] = limb_overlap(kin, body) * MM_PER_M
+    if valid.any():  # a block of frames at a time, as `evaluate`
+        frames = surface_frames(result.body, pose[valid], scene_sdf=scene_penetration_sdf(scene),
+                                n_surface_per_capsule=n_surface_per_capsule)
+        ground[valid] = frames.ground * MM_PER_M
+        scene_depth[valid] = frames.scene * MM_PER_M
+        limbs[valid] = frames.limbs * MM_PER_M
 
     heights = contact_heights(result.body)
     with np.errstate(invalid="ignore"):
@@ -223,9 +219,14 @@ def plausibility_metrics(
     metres, for limb_overlap_freq.
     The GROUND_TRUTH_FREE entries are `evaluate`'s own values; residual forces are NaN without physics.
     -> dict[str, float] in PLAUSIBILITY_UNITS order
-    Raises PlausibilityError when the result's arrays do not fit together.
+    Raises PlausibilityError when the result's arrays do not fit together or no frame is finite.
     """
     joints, pose, valid = _checked(result)
+    if not valid.any():
+        n_joints = int(np.all(np.isfinite(joints), axis=(1, 2)).sum())
+        n_pose = int(np.all(np.isfinite(pose), axis=1).sum())
+        raise PlausibilityError(f"result has no frame to evaluate: field 'joints' is finite in {n_joints} of "
+                                f"{len(joints)} frames, 'pose' in {n_pose}, both in 0")
     if series is None:
         series = plausibility_series(result, scene, n_surface_per_capsule=n_surface_per_capsule)
     full = evaluate(joints, None, fps=float(result.fps_input), body=result.body, pred_pose=pose, scene_sdf=scene,

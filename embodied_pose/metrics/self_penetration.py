@@ -30,8 +30,8 @@ from embodied_pose.geometry import point_segment_distance
 from embodied_pose.metrics.common import MM_PER_M
 
 __all__ = [
-    "LEFT_LIMBS", "LIMB_OVERLAP_TOLERANCE", "RIGHT_LIMBS", "limb_overlap", "limb_pair_overlap", "segment_distance",
-    "self_penetration",
+    "LEFT_LIMBS", "LIMB_OVERLAP_TOLERANCE", "RIGHT_LIMBS", "limb_overlap", "limb_pair_overlap", "overlap_summary",
+    "segment_distance", "self_penetration",
 ]
 
 #: metres. The truth's own limbs overlap in these capsules: posed with the real CMU walks of
@@ -149,7 +149,16 @@ def self_penetration(
     count towards the frequency. -> dict with frequency (fraction), mean_depth_mm, max_depth_mm, frames
     (count); NaN entries (0 frames) when no frame is finite
     """
-    depth = limb_overlap(pose, body).reshape(-1)
+    return overlap_summary(limb_overlap(pose, body), tolerance)
+
+
+def overlap_summary(depth: np.ndarray, tolerance: float = LIMB_OVERLAP_TOLERANCE) -> dict[str, float]:
+    """The sequence figures of per-frame overlaps (as `self_penetration`).
+
+    depth: (T,) metres, e.g. `limb_overlap`, NaN frames left out; tolerance: metres. -> dict with frequency
+    (fraction), mean_depth_mm, max_depth_mm, frames (count); NaN entries (0 frames) when no frame is finite
+    """
+    depth = np.asarray(depth, dtype=float).reshape(-1)
     depth = depth[np.isfinite(depth)]
     if depth.size == 0:
         nan = float("nan")

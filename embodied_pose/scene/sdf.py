@@ -13,6 +13,8 @@ Speed: :func:`compile_scene` packs a scene once (primitives grouped by type, eve
 transform stacked into one (K, 4) affine matrix), so a query is one small matrix product plus a
 handful of vectorised numpy passes. The compiled form is cached on the (immutable) ``Scene``.
 Queries run in float32 when the points are float32 and in float64 otherwise.
+Memory: a query works through its points in blocks sized so that its temporaries stay near 64 MB
+whatever the numbers of primitives and points (the values are those of a single pass).
 
 ``clip`` option: ``scene_sdf(..., clip=c)`` returns ``min(sdf, c)`` exactly, and skips the
 primitives whose bounding sphere is farther than ``c`` from every query point; the occupancy
@@ -267,6 +269,10 @@ def compile_scene(scene: Scene | CompiledScene) -> CompiledScene:
 # evaluation core
 # --------------------------------------------------------------------------------------------
 
+#: bytes of the (3 * primitives, points) local coordinates one block of a query holds; the block's other
+#: temporaries are about as large again, so a query's working memory stays near 2 x this
+_LOCAL_BYTES = 1 << 25
+
 
 def _min_over_groups(
     local: np.ndarray, nb: int, nc: int, nr: int, params: tuple[np.ndarray, ...], result: np.ndarray
@@ -364,8 +370,12 @@ def _evaluate(
             if not active.all():
                 linear, (nb, nc, nr), params = _select(compiled, pk, linear, active)
         if nb + nc + nr:
-            local = linear @ homogeneous
-            _min_over_groups(local, nb, nc, nr, params, result)
+            # points in blocks, so the (3 * primitives, points) temporaries stay near _LOCAL_BYTES whatever the
+            # number of primitives and points (each point's value is the same as in one pass)
+            step = max(1, _LOCAL_BYTES // (3 * (nb + nc + nr) * homogeneous.itemsize))
+            for j in range(0, n_pts, step):
+                local = linear @ homogeneous[:, j : j + step]
+                _min_over_groups(local, nb, nc, nr, params, result[j : j + step])
     if clip is not None:
         np.minimum(result, clip, out=result)
     return result
