@@ -1,5 +1,7 @@
 """Files written whole or not at all, and npz archives whose bytes depend only on their arrays.
 
+`interrupts_deferred` holds Ctrl-C back while a finished result is written, so a late interrupt cannot lose it.
+
 Every writer goes to a temporary name in the target's folder and renames it when complete
 (``os.replace`` is atomic on one file system), so a reader, an interrupt or a full disk leaves the old
 file or the new one, never half of one. ``npz_bytes`` fixes the zip entries' timestamps, so the same
@@ -11,16 +13,18 @@ from __future__ import annotations
 import io
 import json
 import os
+import signal
 import tempfile
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["new_file_mode", "npz_bytes", "write_bytes_atomic", "write_npz_atomic", "write_text_atomic",
-           "write_json_atomic"]
+__all__ = ["interrupts_deferred", "new_file_mode", "npz_bytes", "write_bytes_atomic", "write_npz_atomic",
+           "write_text_atomic", "write_json_atomic"]
 
 _EPOCH = (1980, 1, 1, 0, 0, 0)  # the earliest date a zip entry can carry
 
@@ -85,3 +89,19 @@ def write_json_atomic(path: str | Path, data: Any) -> Path:
 def write_npz_atomic(path: str | Path, arrays: Mapping[str, Any], *, compress: bool = True) -> Path:
     """An npz archive of ``arrays`` (see :func:`npz_bytes`), written atomically. -> path"""
     return write_bytes_atomic(path, npz_bytes(arrays, compress=compress))
+
+
+@contextmanager
+def interrupts_deferred() -> Iterator[list[int]]:
+    """Hold Ctrl-C back while a result is saved (the work is done: losing it to a late interrupt helps nobody);
+    the list it yields holds the signals that came, for the caller to act on afterwards."""
+    came: list[int] = []
+    try:
+        previous = signal.signal(signal.SIGINT, lambda signum, frame: came.append(signum))
+    except ValueError:  # not the main thread: nothing to hold back
+        yield came
+        return
+    try:
+        yield came
+    finally:
+        signal.signal(signal.SIGINT, previous)

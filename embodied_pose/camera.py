@@ -183,15 +183,16 @@ class Camera:
     def __post_init__(self) -> None:
         K = _as_float_array(self.K, "K", (3, 3))
         if K[0, 0] <= 0:
-            raise CameraError(f"K: focal length fx = K[0, 0] must be positive, got {K[0, 0]!r}")
+            raise CameraError(f"K: focal length fx = K[0, 0] must be positive, got {float(K[0, 0])}")
         if K[1, 1] <= 0:
-            raise CameraError(f"K: focal length fy = K[1, 1] must be positive, got {K[1, 1]!r}")
+            raise CameraError(f"K: focal length fy = K[1, 1] must be positive, got {float(K[1, 1])}")
         if K[1, 0] != 0 or K[2, 0] != 0 or K[2, 1] != 0 or K[2, 2] != 1:
             raise CameraError(
                 f"K: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got {K.tolist()}"
             )
         R = _as_float_array(self.R, "R", (3, 3))
-        ortho_dev = float(np.abs(R @ R.T - np.eye(3)).max())
+        with np.errstate(over="ignore", invalid="ignore"):  # 1e308 entries: an error below, not a warning
+            ortho_dev = float(np.abs(R @ R.T - np.eye(3)).max())
         if ortho_dev > ROTATION_TOL:
             raise CameraError(
                 f"R: not orthonormal, max |R R^T - I| = {ortho_dev:.3g} > {ROTATION_TOL:g}"
@@ -834,7 +835,10 @@ def _camera_from_yaml(path: Path, text: str) -> Camera:
     try:
         data = yaml.load("\n".join(lines), Loader=_OpenCVYamlLoader)  # a SafeLoader subclass
     except (yaml.YAMLError, _OpenCVMatrixError) as exc:
-        raise CameraError(f"{src}: not valid OpenCV YAML ({exc})") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        reason = getattr(exc, "problem", None) or " ".join(str(exc).split())
+        raise CameraError(f"{src}: not valid OpenCV YAML ({reason}{where})") from None
     if not isinstance(data, dict):
         raise CameraError(f"{src}: expected a YAML mapping of camera fields, got {type(data).__name__}")
     K = _matrix_field(_field(data, ["camera_matrix", "K"], src), src, "camera_matrix")

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import click
 import numpy as np
 
+from embodied_pose.atomic_io import interrupts_deferred
 from embodied_pose.json_output import write_json
 
 if TYPE_CHECKING:
@@ -92,6 +93,9 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
     from embodied_pose.motion.retarget import retarget_file
 
     _require_suffix(out, "--out", (".npz",))
+    if fps_in is not None and not (np.isfinite(fps_in) and 1.0 <= fps_in <= 1000.0):
+        raise click.BadParameter(f"{fps_in:g}: a mocap file's frame rate lies between 1 and 1000 frames per second",
+                                 param_hint="--fps-in")
     _check_out(out, "--out", (source, amc, map_path, json_out))
     unit_arg: str | float | None = unit
     if unit is not None:
@@ -104,6 +108,8 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
     from embodied_pose.input_checks import motion_warnings
 
     warnings = motion_warnings(motion.joints(), motion.fps, source)
+    if len(motion) < 2:
+        warnings.append(f"{source}: the retargeted motion has {len(motion)} frame (check --fps-in and --fps)")
     for line in warnings:
         click.echo(f"warning: {line}")
     info = {k: v for k, v in motion.meta.items() if isinstance(v, int | float | str)}
@@ -174,19 +180,15 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
 def _load_prediction(path: str) -> dict:
     """A motion npz or an estimator result npz -> dict with joints (T,24,3), pose (T,75) or None,
     fps or None, body or None, failed, residual_force (or None)."""
-    from embodied_pose.motion.motion import MOTION_FORMAT, load_motion, require_npz
+    from embodied_pose.motion.motion import MOTION_FORMAT, load_motion, read_npz
     from embodied_pose.result import RESULT_FORMAT, load_result
 
-    require_npz(path, "motion or result npz")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            fields = {k: data[k] for k in data.files}
-    except Exception as exc:
-        raise click.ClickException(f"{path}: not an npz file ({exc})") from exc
-    if str(fields.get("format", "")) == MOTION_FORMAT or ("pose" in fields and "joints" not in fields):
+    fields = read_npz(path, "motion or result npz", written_by="`embodied-pose retarget`, `estimate` or `run`")
+    kind = str(fields.get("format", ""))
+    if kind == MOTION_FORMAT or (kind != RESULT_FORMAT and "pose" in fields and "joints" not in fields):
         motion = load_motion(path)
         return {"joints": motion.joints(), "pose": motion.pose, "fps": motion.fps, "body": motion.body}
-    if str(fields.get("format", "")) != RESULT_FORMAT:
+    if kind != RESULT_FORMAT:
         raise click.ClickException(f"{path}: neither a motion npz nor an estimator result npz")
     r = load_result(path)
     physics = r.qpos.shape[1] > 0
@@ -224,16 +226,15 @@ def eval_cmd(pred: str, gt: str, scene: str | None, json_out: str | None) -> Non
 
 def _load_init_pose(path: str) -> np.ndarray:
     """--init FILE: a motion npz (its first pose) or an npz with 'pose' (75,) or (T, 75)."""
-    from embodied_pose.motion.motion import require_npz
+    from embodied_pose.motion.motion import read_npz
 
-    require_npz(path, "initial pose npz")
-    with np.load(path, allow_pickle=False) as data:
-        if "pose" not in data:
-            raise click.ClickException(f"{path}: field 'pose' is missing (expected (75,) or (T, 75))")
-        try:
-            given = np.asarray(data["pose"], dtype=float)
-        except (TypeError, ValueError):
-            raise click.ClickException(f"{path}: field 'pose' is not numeric (dtype {data['pose'].dtype})") from None
+    data = read_npz(path, "initial pose npz", written_by="`embodied-pose retarget` or `estimate`")
+    if "pose" not in data:
+        raise click.ClickException(f"{path}: field 'pose' is missing (expected (75,) or (T, 75))")
+    try:
+        given = np.asarray(data["pose"], dtype=float)
+    except (TypeError, ValueError):
+        raise click.ClickException(f"{path}: field 'pose' is not numeric (dtype {data['pose'].dtype})") from None
     if given.ndim == 2 and given.shape[1] == 75 and len(given) == 0:
         raise click.ClickException(f"{path}: field 'pose' has no frames (shape {given.shape})")
     pose = given[0] if given.ndim == 2 else given
@@ -275,6 +276,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
 
     from embodied_pose.body import Body
     from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
+    from embodied_pose.export.axes import frame_ranges
     from embodied_pose.input_checks import fit_warnings, keypoint_warnings, start_pose_penetration
     from embodied_pose.observe.keypoint_file import load_keypoints
     from embodied_pose.orientation_tcn import check_orientation_name
@@ -297,20 +299,24 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
                    f"{camera.width}x{camera.height}")
     kp = seq.ep12()
     warnings = keypoint_warnings(kp, camera.width, camera.height, keypoints_path)  # bad points become missing
+    if seq.non_finite_points:
+        frames = np.zeros(len(seq), bool)
+        frames[[t for t, _ in seq.non_finite_points]] = True
+        warnings.insert(0, f"{keypoints_path}: {len(seq.non_finite_points)} keypoints in {int(frames.sum())} frames "
+                           f"have NaN or infinite pixels but a confidence; left out as missing (frames "
+                           f"{frame_ranges(frames)})")
     for line in warnings:
         click.echo(f"warning: {line}")
     bad = ~np.isfinite(kp[..., :2]).all(axis=-1) | (kp[..., 2] < 0.1)
     init_pose = init if init == "auto" else _load_init_pose(init)
     if body_path is not None:
-        from embodied_pose.motion.motion import body_from_npz, require_npz
+        from embodied_pose.motion.motion import body_from_npz, read_npz
 
-        require_npz(body_path, "motion or result npz")
-        with np.load(body_path, allow_pickle=False) as data:
-            body = body_from_npz({k: data[k] for k in data.files}, body_path)
+        body = body_from_npz(read_npz(body_path, "motion or result npz"), body_path)
     else:
         body = Body(height, mass)
     the_scene = load_scene(scene)
-    if not isinstance(init_pose, str):
+    if not isinstance(init_pose, str):  # said before the work; an automatic start is checked after it
         inside = start_pose_penetration(body, init_pose, the_scene)
         if inside is not None:
             warnings.append(f"{init}: the start pose is {inside}")
@@ -322,15 +328,26 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
                                        config=config, init=init_pose, progress=bar.update,
                                        keypoint_format=seq.format)
     except EstimateInterrupted as stop:
-        stop.result.save(out)
+        with interrupts_deferred():
+            stop.result.save(out)
+        done = "marked partial" if stop.result.partial else "all of them"
         click.echo(f"interrupted after frame {len(stop.result) - 1} of {stop.frames_total}: the {len(stop.result)} "
-                   f"frames done are saved in {out}, marked partial", err=True)
+                   f"frames done are saved in {out} ({done})", err=True)
         sys.exit(130)
     except KeyboardInterrupt:
         click.echo(f"interrupted before the first frame was estimated: nothing saved, {out} not written", err=True)
         sys.exit(130)
-    result.save(out)
-    for line in fit_warnings(result.reprojection_px, result.coasted, camera.width, camera.height):
+    with interrupts_deferred() as interrupted:
+        result.save(out)
+    if interrupted:
+        click.echo(f"interrupted while saving: the whole result was saved first in {out}", err=True)
+        sys.exit(130)
+    late = fit_warnings(result.reprojection_px, result.coasted, camera.width, camera.height)
+    if isinstance(init_pose, str):
+        inside = start_pose_penetration(body, result.target_pose[result.init_frame], the_scene)
+        if inside is not None:
+            late.append(f"the automatic start pose (frame {result.init_frame}) is {inside}")
+    for line in late:
         warnings.append(line)
         click.echo(f"warning: {line}")
     summary = result.summary()

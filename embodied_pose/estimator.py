@@ -417,7 +417,11 @@ def estimate_sequence(
     except KeyboardInterrupt:  # an interrupt keeps the frames done: the caller may save them, marked partial
         result = _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg, partial=True)
         raise EstimateInterrupted(result, T) from None
-    return _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg)
+    seconds = time.perf_counter() - compute_start
+    try:
+        return _assemble(frames, start, seconds, fps, body, cfg)
+    except KeyboardInterrupt:  # every frame is done: the interrupt still gets the whole result
+        raise EstimateInterrupted(_assemble(frames, start, seconds, fps, body, cfg), T) from None
 
 
 def _assemble(frames: list[FrameResult], start: int, seconds: float, fps: float, body: Body, cfg: EstimatorConfig,

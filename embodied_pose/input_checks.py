@@ -63,21 +63,29 @@ def keypoint_warnings(kp: np.ndarray, width: int, height: int, source: str) -> l
 
 
 def start_pose_penetration(body: Body, pose: np.ndarray, scene: Scene) -> str | None:
-    """How deep the start pose's joints are inside furniture or under the floor, when deeper than
-    START_PENETRATION_M. pose: (75,) -> e.g. "12 cm inside box 'desk' (joint L_knee)", or None."""
+    """How deep the start pose's body (its capsules, sampled along their axes) is inside furniture or under the
+    floor, when deeper than START_PENETRATION_M. pose: (75,) -> e.g. "12 cm inside box 'desk' (L_knee's
+    segment)", or None."""
     from embodied_pose.scene.sdf import primitive_sdf
 
-    joints = forward_kinematics(body, np.asarray(pose, float)).joints  # (24, 3)
+    kin = forward_kinematics(body, np.asarray(pose, float))
+    a, b, radius = body.capsules  # (24, 3), (24, 3), (24,) in each body's frame
+    s = np.linspace(0.0, 1.0, 5)[:, None, None]
+    local = a[None] + s * (b - a)[None]  # (5, 24, 3)
+    points = kin.joints[None] + np.einsum("jab,sjb->sja", kin.rotations, local)  # (5, 24, 3) world
     worst = None
-    if scene.floor and joints[:, 2].min() < -START_PENETRATION_M:
-        j = int(np.argmin(joints[:, 2]))
-        worst = (-float(joints[j, 2]), f"under the floor (joint {JOINT_NAMES[j]})")
+    if scene.floor:
+        depth = radius[None] - points[..., 2]  # (5, 24)
+        j = int(np.argmax(depth.max(axis=0)))
+        if depth[:, j].max() > START_PENETRATION_M:
+            worst = (float(depth[:, j].max()), f"under the floor ({JOINT_NAMES[j]}'s segment)")
     for k, prim in enumerate(scene.primitives):
-        d = primitive_sdf(prim, joints)
-        j = int(np.argmin(d))
-        if d[j] < -START_PENETRATION_M and (worst is None or -d[j] > worst[0]):
+        depth = radius[None] - primitive_sdf(prim, points)
+        j = int(np.argmax(depth.max(axis=0)))
+        d = float(depth[:, j].max())
+        if d > START_PENETRATION_M and (worst is None or d > worst[0]):
             name = f"{prim.kind} {prim.name!r}" if prim.name else f"{prim.kind} {k}"
-            worst = (-float(d[j]), f"inside {name} (joint {JOINT_NAMES[j]})")
+            worst = (d, f"inside {name} ({JOINT_NAMES[j]}'s segment)")
     if worst is None:
         return None
     return f"{100 * worst[0]:.0f} cm {worst[1]}; the simulation will push the body out"

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from embodied_pose.body.skeleton import Body
-from embodied_pose.motion.motion import MotionError, body_from_npz, require_npz
+from embodied_pose.motion.motion import MotionError, body_from_npz, read_npz, scalar_field
 
 RESULT_FORMAT = "embodied-pose-result"
 RESULT_VERSION = 1
@@ -105,13 +105,12 @@ def _finite_mean(values: np.ndarray) -> float:
 
 def load_result(path: str | Path) -> SequenceResult:
     """Read a result npz written by `SequenceResult.save`. Raises MotionError naming file and field."""
-    require_npz(path, "result npz")
-    with np.load(path, allow_pickle=False) as data:
-        d = {k: data[k] for k in data.files}
+    d = read_npz(path, "result npz", written_by="`embodied-pose estimate` or `run`")
     if str(d.get("format", "")) != RESULT_FORMAT:
         found = str(d.get("format", "missing"))
         raise MotionError(f"{path}: not an embodied-pose result (field 'format' is {found!r})")
-    version = int(d["version"]) if "version" in d and d["version"].size == 1 else RESULT_VERSION
+    version = (int(d["version"]) if "version" in d and d["version"].size == 1 and d["version"].dtype.kind in "iuf"
+               else RESULT_VERSION)
     if version > RESULT_VERSION:
         raise MotionError(f"{path}: result version {version} was written by a newer embodied-pose (this one reads "
                           f"version {RESULT_VERSION}); update embodied-pose")
@@ -127,10 +126,34 @@ def load_result(path: str | Path) -> SequenceResult:
     for key, shape in shapes.items():
         if d[key].shape != shape:
             raise MotionError(f"{path}: field {key!r} has shape {d[key].shape}, expected {shape}")
+    for key in ("joints", "keypoints3d", "pose", "target_pose", "residual_force", "reprojection_px"):
+        if d[key].dtype.kind not in "iuf":
+            raise MotionError(f"{path}: field {key!r} must be numbers, got dtype {d[key].dtype}")
+    if d["qpos"].ndim != 2 or len(d["qpos"]) != T:
+        raise MotionError(f"{path}: field 'qpos' has shape {d['qpos'].shape}, expected ({T}, nq)")
+    fps = float(d["fps"]) if d["fps"].shape == () and d["fps"].dtype.kind in "iuf" else float("nan")
+    fps_input = scalar_field(d, "fps_input", path)
+    if not fps_input > 0:
+        raise MotionError(f"{path}: field 'fps_input' must be positive, got {fps_input:g}")
+    init_frame = int(scalar_field(d, "init_frame", path)) if "init_frame" in d else 0
+    if not 0 <= init_frame < max(T, 1):
+        raise MotionError(f"{path}: field 'init_frame' is {init_frame}, outside the {T} frames")
     return SequenceResult(
-        **{k: d[k] for k in names[:10]}, fps=float(d["fps"]), fps_input=float(d["fps_input"]),
-        body=body_from_npz(d, path), init_frame=int(d.get("init_frame", 0)),
-        timings_ms=json.loads(str(d["timings_ms"])) if "timings_ms" in d else {},
-        config=json.loads(str(d["config"])) if "config" in d else {},
-        partial=bool(d["partial"]) if "partial" in d else False,
+        **{k: d[k] for k in names[:10]}, fps=fps, fps_input=fps_input,
+        body=body_from_npz(d, path), init_frame=init_frame,
+        timings_ms=_json_field(d, "timings_ms", path), config=_json_field(d, "config", path),
+        partial=bool(d["partial"].any()) if "partial" in d else False,
     )
+
+
+def _json_field(d: dict, key: str, path: str | Path) -> dict:
+    """A JSON object stored as a 0-d string array (empty when absent). Raises MotionError naming the field."""
+    if key not in d:
+        return {}
+    try:
+        value = json.loads(str(d[key].item() if d[key].shape == () else d[key]))
+    except (ValueError, TypeError):
+        raise MotionError(f"{path}: field {key!r} is not JSON") from None
+    if not isinstance(value, dict):
+        raise MotionError(f"{path}: field {key!r} must be a JSON object, got {type(value).__name__}")
+    return value

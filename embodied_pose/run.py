@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from embodied_pose.atomic_io import interrupts_deferred
 from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera, load_cameras, pixels_in_image, save_camera
@@ -85,8 +86,11 @@ class RunOptions:
             raise RunError(f"--height must be between 1.0 and 2.5 m, got {self.height}")
         if self.mass is not None and not 20.0 <= self.mass <= 300.0:
             raise RunError(f"--mass must be between 20 and 300 kg, got {self.mass}")
-        if self.fps is not None and not (np.isfinite(self.fps) and self.fps > 0):
-            raise RunError(f"--fps must be positive, got {self.fps}")
+        if self.fps is not None:
+            from embodied_pose.estimator import MAX_FPS, MIN_FPS
+
+            if not (np.isfinite(self.fps) and MIN_FPS <= self.fps <= MAX_FPS):
+                raise RunError(f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g} frames per second, got {self.fps:g}")
         if self.focal_px is not None and not (np.isfinite(self.focal_px) and self.focal_px > 0):
             raise RunError(f"--focal must be a positive number of pixels, got {self.focal_px}")
         if self.fov_deg is not None and not 1.0 <= self.fov_deg <= 170.0:
@@ -228,6 +232,8 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     from embodied_pose.video.frames import open_frames
 
     out.mkdir(parents=True, exist_ok=True)
+    if any((out / name).exists() for name in OUTPUT_FILES):
+        echo(f"note: {out} holds an earlier run; its outputs are replaced (keypoints.json is kept when it matches)")
     for name in OUTPUT_FILES:  # no stale outputs of an earlier run next to this one's
         (out / name).unlink(missing_ok=True)
     seconds: dict[str, float] = {}
@@ -239,6 +245,12 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     echo(f"{source.path}: {source.n_frames} frames, {source.width}x{source.height}, {source.fps:g} fps")
     if source.n_frames < MIN_FRAMES:
         raise RunError(f"{source.path}: {source.n_frames} frame(s); a run needs at least {MIN_FRAMES}")
+    from embodied_pose.estimator import EstimatorError, check_fps
+
+    try:
+        check_fps(source.fps)  # before the detector runs
+    except EstimatorError as exc:
+        raise RunError(f"{source.path}: {exc}") from None
     scene: Scene = load_scene(opts.scene)
     body = Body(opts.height, opts.mass)
     camera: Camera | None = None
@@ -292,7 +304,8 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
             result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=config, init="auto",
                                        progress=bar.update, keypoint_format=seq.format)
     except EstimateInterrupted as stop:
-        stop.result.save(out / "result.npz")
+        with interrupts_deferred():
+            stop.result.save(out / "result.npz")
         raise RunInterrupted(f"interrupted after frame {len(stop.result) - 1} of {stop.frames_total}: the "
                              f"{len(stop.result)} frames done are saved in {out / 'result.npz'}, marked partial; "
                              "no metrics, renders or report") from None
@@ -300,7 +313,11 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
         raise RunInterrupted(f"interrupted before the first frame was estimated: {out} holds the detections "
                              "(keypoints.json) and the camera, no result") from None
     seconds["estimate"] = time.perf_counter() - start
-    result.save(out / "result.npz")
+    with interrupts_deferred() as interrupted:  # the estimate is done: a late Ctrl-C must not lose it
+        result.save(out / "result.npz")
+    if interrupted:
+        raise RunInterrupted(f"interrupted while saving: the whole result was saved first in {out / 'result.npz'}; "
+                             "no metrics, renders or report")
     files["result"] = "result.npz"
     if result.init_frame > 0:
         notes.append(f"the estimate starts at frame {result.init_frame}, the first with {need}+ keypoints; the "

@@ -346,6 +346,8 @@ def _parse_hierarchy(path: str, lines: list[str], hier_idx: int, motion_idx: int
             node = joints[stack[-1]]
             if node.is_end_site:
                 raise MotionFileError(path, "an End Site cannot have CHANNELS", line=ln)
+            if node.channels:
+                raise MotionFileError(path, f"joint {node.name!r} declares CHANNELS a second time", line=ln)
             if not rest:
                 raise MotionFileError(path, "CHANNELS without a count", line=ln)
             try:

@@ -9,6 +9,8 @@ z up), so a user can plot or compare a motion without this package; readers reco
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,7 +87,7 @@ class Motion:
         write_npz_atomic(path, self.npz_fields())
 
 
-def _scalar_field(data: dict | np.lib.npyio.NpzFile, key: str, path: str | Path) -> float:
+def scalar_field(data: dict | np.lib.npyio.NpzFile, key: str, path: str | Path) -> float:
     """The finite number stored as the 0-d array ``data[key]``; MotionError naming file and field."""
     if key not in data:
         raise MotionError(f"{path}: field {key!r} is missing")
@@ -106,8 +108,8 @@ def body_from_npz(data: dict | np.lib.npyio.NpzFile, path: str | Path) -> Body:
     height, mass: 0-d finite numbers; segment_scale (24,), joint_offsets (24, 3) optional.
     Raises MotionError naming ``path`` (once) and the field.
     """
-    height = _scalar_field(data, "height", path)
-    mass = _scalar_field(data, "mass", path)
+    height = scalar_field(data, "height", path)
+    mass = scalar_field(data, "mass", path)
     try:
         return Body(
             height, mass,
@@ -127,24 +129,36 @@ def require_npz(path: str | Path, what: str = "npz file", written_by: str = "`em
     with path.open("rb") as fh:
         magic = fh.read(4)
     if magic != b"PK\x03\x04":
-        raise MotionError(f"{path}: not an npz archive (expected a {what}, e.g. written by {written_by})")
+        article = "an" if what[:1].lower() in "aeiou" else "a"
+        raise MotionError(f"{path}: not an npz archive (expected {article} {what}, e.g. written by {written_by})")
+
+
+def read_npz(path: str | Path, what: str = "npz file", written_by: str = "`embodied-pose retarget`"
+             ) -> dict[str, np.ndarray]:
+    """Every array of an npz archive, read now. A missing, foreign, truncated or pickled file is one MotionError
+    naming the file (a cut-off archive fails while its members are read, not when it is opened). -> {name: array}"""
+    require_npz(path, what, written_by)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        reason = "it holds pickled objects" if "allow_pickle" in str(exc) else str(exc)
+        raise MotionError(f"{path}: not a readable {what} ({reason}; truncated or not written whole?)") from None
 
 
 def load_motion(path: str | Path) -> Motion:
     """Read a motion npz written by `Motion.save`. Raises MotionError naming the file and field."""
     path = Path(path)
-    require_npz(path, "motion npz")
+    data = read_npz(path, "motion npz")
+    if str(data.get("format", "")) == "embodied-pose-result":
+        raise MotionError(f"{path}: an estimator result, not a motion npz (a result's frame rate is its "
+                          "'fps_input', its pose the simulated one): give the motion (e.g. the ground truth) here")
+    if "pose" not in data:
+        raise MotionError(f"{path}: field 'pose' is missing (fields: {', '.join(data)})")
+    fps = scalar_field(data, "fps", path)
+    body = body_from_npz(data, path)  # its errors name the file already
     try:
-        data = np.load(path, allow_pickle=False)
-    except Exception as exc:  # numpy raises several types for non-npz input
-        raise MotionError(f"{path}: not an npz file ({exc})") from exc
-    with data:
-        if "pose" not in data:
-            raise MotionError(f"{path}: field 'pose' is missing (fields: {', '.join(data.files)})")
-        fps = _scalar_field(data, "fps", path)
-        body = body_from_npz(data, path)  # its errors name the file already
-        try:
-            name = str(data["name"]) if "name" in data else path.stem
-            return Motion(pose=data["pose"], fps=fps, body=body, name=name)
-        except ValueError as exc:
-            raise MotionError(f"{path}: {exc}") from exc
+        name = str(data["name"]) if "name" in data else path.stem
+        return Motion(pose=data["pose"], fps=fps, body=body, name=name)
+    except ValueError as exc:
+        raise MotionError(f"{path}: {exc}") from exc

@@ -1551,8 +1551,11 @@ def retarget_file(
             from embodied_pose.motion.asf_amc import read_asf_amc
 
             asf, amc_path = (path, amc) if suffix == ".asf" else (amc, path)
-            if asf is None or amc_path is None:
-                raise RetargetError(f"{path}: an ASF skeleton needs its AMC motion (pass amc=...)")
+            if amc_path is None:
+                raise RetargetError(f"{path}: an ASF skeleton needs its AMC motion (give --amc FILE.amc)")
+            if asf is None:
+                raise RetargetError(f"{path}: an AMC motion needs its ASF skeleton (give the .asf as the source "
+                                    "and this file as --amc)")
             skeletal = read_asf_amc(asf, amc_path, fps=fps_in or 120.0)
         else:
             raise RetargetError(f"{path}: unknown mocap format {suffix!r} (expected .bvh, .asf + .amc or .npz)")

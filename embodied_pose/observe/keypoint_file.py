@@ -41,6 +41,9 @@ class KeypointSequence:
     height: int
     meta: dict = field(default_factory=dict)
     empty_frames: tuple[int, ...] = ()
+    #: (frame, point) of the points whose pixels were NaN or infinite although their confidence was not 0 (set
+    #: when read: they are missing now, and a command says so)
+    non_finite_points: tuple[tuple[int, int], ...] = field(default=(), init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         fmt = canonical_format(self.format)
@@ -50,6 +53,9 @@ class KeypointSequence:
         if kp.ndim != 3 or kp.shape[1:] != (n, 3):
             raise KeypointFileError(f"keypoints of format {fmt} must be (T, {n}, 3), got shape {kp.shape}")
         conf = kp[..., 2]
+        xy = kp[..., :2]
+        garbage = ~np.all(np.isfinite(xy), axis=-1) & (np.isinf(xy).any(axis=-1) | (np.isfinite(conf) & (conf > 0)))
+        object.__setattr__(self, "non_finite_points", tuple((int(t), int(k)) for t, k in np.argwhere(garbage)))
         conf[~np.isfinite(conf)] = 0.0
         if np.any(conf < 0) or np.any(conf > 1):
             t, k = np.argwhere((conf < 0) | (conf > 1))[0]
@@ -140,14 +146,20 @@ def load_keypoints(path: str | Path) -> KeypointSequence:
             with np.load(path, allow_pickle=False) as data:
                 fields = {k: data[k] for k in data.files}
         except Exception as exc:
-            raise KeypointFileError(f"{src}: not a readable npz file ({exc})") from exc
+            reason = "it holds pickled objects" if "allow_pickle" in str(exc) else str(exc)
+            raise KeypointFileError(f"{src}: not a readable npz file ({reason})") from exc
         for key in ("keypoints", "format", "fps", "width", "height"):
             if key not in fields:
                 raise KeypointFileError(f"{src}: field {key!r} is missing")
+        for key in ("format", "fps", "width", "height"):
+            if fields[key].ndim != 0:
+                raise KeypointFileError(f"{src}: field {key!r} must be a single value, got shape {fields[key].shape}")
+        if fields["keypoints"].dtype.kind not in "iuf":
+            raise KeypointFileError(f"{src}: field 'keypoints' must be numbers, got dtype {fields['keypoints'].dtype}")
         try:
             return KeypointSequence(fields["keypoints"], str(fields["format"]), float(fields["fps"]),
                                     int(fields["width"]), int(fields["height"]))
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:
             raise KeypointFileError(f"{src}: {exc}") from exc
     try:
         doc = json.loads(path.read_text())

@@ -248,7 +248,7 @@ def _load_json(path: Path) -> Scene:
     except UnicodeDecodeError as exc:
         raise SceneError(f"{path}: not JSON (not UTF-8 text: {exc.reason})") from None
     except json.JSONDecodeError as exc:
-        raise SceneError(f"{path}: not JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+        raise SceneError(f"{path}: not JSON ({exc.msg}: line {exc.lineno}, column {exc.colno})") from None
     return scene_from_dict(data, source=str(path))
 
 

@@ -175,7 +175,7 @@ def test_json_errors_name_file_index_and_field(tmp_path: Path, data: object, pat
 def test_not_json(tmp_path: Path) -> None:
     path = tmp_path / "broken.json"
     path.write_text('{"primitives": [')
-    with pytest.raises(SceneError, match=r"broken\.json: not JSON: .* line 1"):
+    with pytest.raises(SceneError, match=r"broken\.json: not JSON \(.* line 1"):
         load_scene(path)
     binary = tmp_path / "binary.json"
     binary.write_bytes(b"\xff\xfe\x00\x01")
