@@ -90,23 +90,39 @@ class DetectorSettings:
 
 
 @contextmanager
-def _native_stderr_silenced() -> Iterator[None]:
-    """Point file descriptor 2 at /dev/null for the block (native libraries' log lines; Python's own stderr is
-    flushed first and restored after)."""
+def native_stderr_silenced() -> Iterator[None]:
+    """While the block runs, native libraries' writes to file descriptor 2 (mediapipe's TFLite and absl start-up
+    lines, from any thread, at any time) go to /dev/null, while Python's own `sys.stderr` (progress bars,
+    warnings, errors) keeps writing to the real stderr through a duplicate of it."""
     sys.stderr.flush()
     try:
         saved = os.dup(2)
     except OSError:  # no fd 2 (an embedded interpreter): nothing to silence
         yield
         return
+    python_stderr = sys.stderr
+    real = os.fdopen(os.dup(saved), "w", buffering=1, encoding=getattr(python_stderr, "encoding", None) or "utf-8",
+                     errors="backslashreplace")
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 2)
+        if getattr(python_stderr, "fileno", None) is not None and _is_fd2(python_stderr):
+            sys.stderr = real  # the interpreter's own stderr is fd 2: keep it on the real one
         yield
     finally:
+        sys.stderr.flush()
+        sys.stderr = python_stderr
         os.dup2(saved, 2)
         os.close(saved)
         os.close(devnull)
+        real.close()
+
+
+def _is_fd2(stream: object) -> bool:
+    try:
+        return stream.fileno() == 2  # type: ignore[attr-defined]
+    except (OSError, ValueError, AttributeError):  # pytest's capture, StringIO: not fd 2
+        return False
 
 
 class BlazePose:
@@ -138,11 +154,7 @@ class BlazePose:
         if not (0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h):
             raise DetectorError(f"window {window} is not inside the {w} x {h} image")
         crop = np.ascontiguousarray(image[y0:y1, x0:x1])
-        if self._fresh:  # a new graph logs TFLite / absl start-up lines straight to fd 2: not the user's business
-            with _native_stderr_silenced():
-                result = self._pose.process(crop)
-        else:
-            result = self._pose.process(crop)
+        result = self._pose.process(crop)
         self._fresh = False
         if result.pose_landmarks is None:
             return None
@@ -204,7 +216,8 @@ def detect_keypoints(source: FrameSource, *, person: tuple[float, float] | None 
                   min_tracking_confidence=settings.min_tracking_confidence)
     start = time.perf_counter()
     detecting = 0.0
-    with BlazePose(video=True, smooth_landmarks=settings.smooth_landmarks, **common) as follow, \
+    with native_stderr_silenced(), \
+            BlazePose(video=True, smooth_landmarks=settings.smooth_landmarks, **common) as follow, \
             BlazePose(video=False, **common) as find:
         tracker = PersonTracker(follow, find, source.width, source.height, source.fps, person, settings.tracker)
         frames = tqdm(source.frames(), total=n, disable=not progress, unit="frame", desc="detect", leave=False)
