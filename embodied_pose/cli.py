@@ -356,7 +356,8 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     speed = f"{result.fps:.0f} frames/s" if np.isfinite(result.fps) else "- frames/s (one frame: nothing stepped)"
     click.echo(f"{len(result)} frames -> {out} at {speed} (detector excluded)")
     click.echo(f"coasted {summary['coasted_frames']} frames (too few keypoints), "
-               f"balance lost in {summary['failed_frames']}, {summary['empty_frames']} empty frames in the input")
+               f"balance lost in {summary['failed_frames']}, {summary['empty_frames']} empty frames in the input, "
+               f"{summary['restarts']} fresh starts after long coasts")
     click.echo("ms per frame: " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_ms.items()))
     _write_json(json_out, summary)
 

@@ -119,6 +119,10 @@ class EstimatorConfig:
     # seconds after `reset` that run kinematically (the state is the target) before the simulation starts at
     # the target with the root filter's velocity: a body started at rest lags a walking target by its stride
     physics_warmup_s: float = 0.5
+    # after the body coasted this long (s), the first frame seen well enough again (InitConfig.min_visible
+    # keypoints) starts afresh from its own fit, as at the start, instead of the MPG dragging the body to where
+    # the person is now (or to whoever the detector follows now); None: never
+    reinit_after_coast_s: float | None = 0.5
     # every target is lifted so that no ankle or toe is inside the floor or furniture it stands on: a sunk
     # target makes the controller pull the standing body into the floor (weight support withdrawn)
     lift_targets: bool = True
@@ -409,25 +413,45 @@ def estimate_sequence(
         frames.append(first)
     if progress:
         progress(start + 1)
+    coast_limit = None if cfg.reinit_after_coast_s is None else max(1, round(cfg.reinit_after_coast_s * fps))
+    coasting, restarts = 0, []
     try:
         for t in range(start + 1, T):
-            frames.append(est.step(kp[t]))
+            if coast_limit is not None and coasting >= coast_limit and \
+                    keypoints_present(kp[t], cfg.mpg.min_confidence).sum() >= cfg.init.min_visible:
+                frames.append(est.reset(_fit_frame(kp[t:t + 1], camera, body, est, fps, cfg, keypoint_format)))
+                restarts.append(t)
+            else:
+                frames.append(est.step(kp[t]))
+            coasting = coasting + 1 if frames[-1].coasted else 0
             if progress:
                 progress(1)
     except KeyboardInterrupt:  # an interrupt keeps the frames done: the caller may save them, marked partial
-        result = _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg, partial=True)
+        result = _assemble(frames, start, time.perf_counter() - compute_start, fps, body, cfg, restarts, partial=True)
         raise EstimateInterrupted(result, T) from None
     seconds = time.perf_counter() - compute_start
     try:
-        return _assemble(frames, start, seconds, fps, body, cfg)
+        return _assemble(frames, start, seconds, fps, body, cfg, restarts)
     except KeyboardInterrupt:  # every frame is done: the interrupt still gets the whole result
-        raise EstimateInterrupted(_assemble(frames, start, seconds, fps, body, cfg), T) from None
+        raise EstimateInterrupted(_assemble(frames, start, seconds, fps, body, cfg, restarts), T) from None
+
+
+def _fit_frame(kp: np.ndarray, camera: Camera, body: Body, est: Estimator, fps: float, cfg: EstimatorConfig,
+               keypoint_format: str) -> np.ndarray:
+    """The automatic initialisation's pose (75,) for one frame of keypoints (1, 12, 3), out of the support."""
+    fit = auto_initialise(kp, camera, body, est.scene, fps=fps, config=cfg.init, mpg_config=cfg.mpg,
+                          pose_prior=est.mpg.pose_prior if cfg.init_with_prior else None,
+                          support_height=est.support, keypoint_format=keypoint_format)
+    return lift_out_of_support(body, fit.pose, est.support)
 
 
 def _assemble(frames: list[FrameResult], start: int, seconds: float, fps: float, body: Body, cfg: EstimatorConfig,
-              *, partial: bool = False) -> SequenceResult:
-    """The SequenceResult of the frames estimated so far (frames before `start` repeat the initial pose)."""
-    stepped = frames[start + 1:]
+              restarts: list[int] = (), *, partial: bool = False) -> SequenceResult:
+    """The SequenceResult of the frames estimated so far (frames before `start` repeat the initial pose;
+    `restarts`: frames that started afresh from their own fit)."""
+    restarted = np.zeros(len(frames), bool)
+    restarted[[t for t in restarts if t < len(frames)]] = True
+    stepped = [f for t, f in enumerate(frames[start + 1:], start + 1) if not restarted[t]]
     timings = {s: float(np.mean([f.timings_ms[s] for f in stepped])) if stepped else 0.0 for s in STAGES}
     coasted = np.array([f.coasted for f in frames])
     coasted[:start] = True
@@ -440,5 +464,5 @@ def _assemble(frames: list[FrameResult], start: int, seconds: float, fps: float,
         reprojection_px=np.array([f.reprojection_px for f in frames]),
         fps=len(stepped) / seconds if seconds > 0 and stepped else float("nan"), fps_input=float(fps), body=body,
         init_frame=start, timings_ms=timings, config=json.loads(json.dumps(cfg.to_dict(), default=float)),
-        partial=partial,
+        partial=partial, restarted=restarted,
     )

@@ -12,6 +12,8 @@ Result npz fields (T frames):
 - ``init_frame`` first estimated frame (earlier frames repeat the initial pose and count as coasted),
 - ``timings_ms`` JSON of the mean milliseconds per stage, ``config`` JSON of the configuration used,
 - ``height``, ``mass`` (+ optional ``segment_scale``, ``joint_offsets``): the body,
+- ``restarted`` (T,) bool (optional): frames where the estimate started afresh from that frame's own fit after
+  a long coast (`EstimatorConfig.reinit_after_coast_s`),
 - ``partial``: True when the estimate was interrupted (the frames are the first ones of the input, up to the
   last one estimated),
 - ``format`` = "embodied-pose-result", ``version`` = 1.
@@ -53,6 +55,7 @@ class SequenceResult:
     timings_ms: dict = field(default_factory=dict)
     config: dict = field(default_factory=dict)
     partial: bool = False
+    restarted: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.pose)
@@ -71,6 +74,7 @@ class SequenceResult:
         """Counts and rates for display."""
         return {
             "frames": len(self), "partial": self.partial, "failed_frames": int(self.failed.sum()),
+            "restarts": 0 if self.restarted is None else int(np.sum(self.restarted)),
             "coasted_frames": int(self.coasted.sum()),
             "estimate_fps": self.fps, "residual_force_mean": _finite_mean(self.residual_force),
             "reprojection_px": _finite_mean(self.reprojection_px),
@@ -88,6 +92,8 @@ class SequenceResult:
             "height": np.array(self.body.height), "mass": np.array(self.body.mass),
             "partial": np.array(self.partial),
         }
+        if self.restarted is not None:
+            fields["restarted"] = np.asarray(self.restarted, bool)
         if self.body.segment_scale is not None:
             fields["segment_scale"] = self.body.segment_scale
         if self.body.joint_offsets is not None:
@@ -143,6 +149,7 @@ def load_result(path: str | Path) -> SequenceResult:
         body=body_from_npz(d, path), init_frame=init_frame,
         timings_ms=_json_field(d, "timings_ms", path), config=_json_field(d, "config", path),
         partial=bool(d["partial"].any()) if "partial" in d else False,
+        restarted=d["restarted"].astype(bool) if "restarted" in d and d["restarted"].shape == (T,) else None,
     )
 
 

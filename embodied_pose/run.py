@@ -325,6 +325,12 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     from embodied_pose.input_checks import fit_warnings
 
     notes += fit_warnings(result.reprojection_px, result.coasted, camera.width, camera.height)
+    if result.restarted is not None and result.restarted.any():
+        from embodied_pose.export.axes import frame_ranges
+
+        notes.append(f"the estimate started afresh from the frame's own fit at {int(result.restarted.sum())} frames "
+                     f"after coasting {config.reinit_after_coast_s:g} s or more (frames "
+                     f"{frame_ranges(result.restarted)})")
     coasted_after = int(result.coasted[result.init_frame + 1:].sum())
     if coasted_after:
         notes.append(f"the body coasted (too few keypoints to steer it) through {coasted_after} frames after the start")

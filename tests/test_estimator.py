@@ -178,3 +178,28 @@ def test_foot_locks_fused_with_the_ankle_rays_stand_nearer_the_true_feet(case):
         assert len(distances) > 20
         error[fused] = float(np.mean(distances))
     assert error[True] < 0.85 * error[False]
+
+
+def test_a_long_coast_ends_in_a_fresh_start_from_the_frame_s_own_fit(office_walk):
+    """The person unseen for 0.7 s and seen again 1.5 m further on (another part of the walk): the estimate
+    starts afresh there instead of dragging the body across; with the restart off it drags and lags."""
+    from dataclasses import replace as dc_replace
+
+    from embodied_pose.body.skeleton import Body
+    from embodied_pose.estimator import EstimatorConfig, estimate_sequence
+
+    scene, motion, camera, kp = office_walk
+    kp = kp.copy()
+    kp[20:41] = [np.nan, np.nan, 0.0]  # 21 frames unseen
+    truth = motion.joints()
+    shown = np.r_[np.arange(41), np.arange(41, 60) + 20]  # after the gap the walk is 20 frames further on
+    kp, truth = kp[np.minimum(shown, len(kp) - 1)], truth[np.minimum(shown, len(truth) - 1)]
+    body = Body(motion.body.height)
+    config = EstimatorConfig()
+    fresh = estimate_sequence(kp, camera, scene, body, fps=motion.fps, config=config)
+    dragged = estimate_sequence(kp, camera, scene, body, fps=motion.fps,
+                                config=dc_replace(config, reinit_after_coast_s=None))
+    assert np.flatnonzero(fresh.restarted).tolist() == [41]
+    assert dragged.restarted is not None and not dragged.restarted.any()
+    err = lambda r: float(np.linalg.norm(r.joints[41:46, 0] - truth[41:46, 0], axis=-1).mean())  # noqa: E731
+    assert err(fresh) < 0.3 and err(fresh) < err(dragged)
