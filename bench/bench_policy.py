@@ -44,9 +44,10 @@ PER_FRAME = ("A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "foot_skate_m
              "scene_pen_freq", "scene_pen_mm", "residual_force", "heading_err_deg")
 
 
-def methods(policy: str, learned_kinematic: bool, orientation: str | None) -> dict[str, EstimatorConfig]:
-    """Row name -> estimator config."""
-    base = EstimatorConfig()
+def methods(policy: str, learned_kinematic: bool, orientation: str | None,
+            warmup: float | None = None) -> dict[str, EstimatorConfig]:
+    """Row name -> estimator config (warmup: the physics warm-up seconds of every row, None: the default)."""
+    base = EstimatorConfig() if warmup is None else replace(EstimatorConfig(), physics_warmup_s=warmup)
     rows = {"learned": replace(base, kinematic_policy=policy), "model-based": base,
             "kinematic": replace(base, physics=False)}
     if learned_kinematic:
@@ -118,6 +119,8 @@ def main() -> None:
     parser.add_argument("--orientation", default=None, help="also rows with this root-orientation cue in place of "
                         "the default ('travel', 'learned' or a TCN weights .npz), named 'model-based (CUE)' etc.")
     parser.add_argument("--methods", default=None, help="comma-separated rows to run (default: all)")
+    parser.add_argument("--warmup", type=float, default=None,
+                        help="seconds run kinematically after the start (EstimatorConfig.physics_warmup_s)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -128,7 +131,7 @@ def main() -> None:
     config = replace(EpisodeConfig(), frames=args.frames)
     episodes = list(generate_episodes(clips, args.count, args.seed, config, library.bodies("train"),
                                       weights=clip_weights(entries, "category")))
-    rows = methods(args.policy, args.learned_kinematic, args.orientation)
+    rows = methods(args.policy, args.learned_kinematic, args.orientation, args.warmup)
     if args.methods:
         rows = {k: v for k, v in rows.items() if k in args.methods.split(",")}
     t0 = time.perf_counter()
