@@ -24,6 +24,7 @@ like a finite state. `check` looks at those warning counters as well as the fini
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import mujoco
@@ -35,6 +36,21 @@ from embodied_pose.humanoid.mjcf import HumanoidIndices, build_humanoid_xml, hum
 from embodied_pose.humanoid.qpos import pose_to_qpos, poses_to_qvel, qpos_to_pose
 from embodied_pose.scene.mujoco_scene import assemble_model_xml
 from embodied_pose.scene.primitives import Scene
+
+LOG = logging.getLogger(__name__)
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings (an unstable step the balance check already handles, say) to this module's logger,
+    not to a MUJOCO_LOG.TXT in whatever folder the user runs from."""
+    LOG.info("MuJoCo: %s", message.strip())
+
+
+def route_mujoco_warnings() -> None:
+    """Install `_log_mujoco_warning` as MuJoCo's warning handler (process-wide in MuJoCo; a handler the user
+    installed is left alone)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 #: MuJoCo warnings that mean the state blew up (MuJoCo resets the data when they fire).
 _BAD_STATE_WARNINGS = (
@@ -100,6 +116,7 @@ class Simulation:
     """
 
     def __init__(self, body: Body, scene: Scene, *, fps: float = 30.0, physics_hz: float = 450.0) -> None:
+        route_mujoco_warnings()
         self.body = body
         self.scene = scene
         self.fps = float(fps)

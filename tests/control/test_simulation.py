@@ -178,3 +178,21 @@ def test_empty_contacts_summary():
 def test_mujoco_body_order_is_smpl(sim):
     names = [mujoco.mj_id2name(sim.model, mujoco.mjtObj.mjOBJ_BODY, int(b)) for b in sim.indices.body_ids]
     assert names[0] == "pelvis" and names[15] == "head" and names[23] == "R_hand"
+
+
+def test_mujoco_warnings_go_to_the_logger_not_to_a_file_in_the_working_folder(tmp_path, monkeypatch, caplog):
+    import logging
+
+    import mujoco
+
+    from embodied_pose.body.skeleton import Body
+    from embodied_pose.control.simulation import Simulation
+    from embodied_pose.scene import Scene
+
+    monkeypatch.chdir(tmp_path)
+    sim = Simulation(Body(1.75), Scene())
+    sim.data.qpos[:] = np.nan  # an unstable state: MuJoCo warns and resets the data
+    with caplog.at_level(logging.INFO, logger="embodied_pose.control.simulation"):
+        mujoco.mj_step(sim.model, sim.data)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert any("MuJoCo:" in r.getMessage() and "QPOS" in r.getMessage() for r in caplog.records)
