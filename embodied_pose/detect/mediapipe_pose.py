@@ -199,8 +199,8 @@ def detect_keypoints(source: FrameSource, *, person: tuple[float, float] | None 
     with confidence 0 (never an exception). meta: detector, detector_version, settings, person, source,
     source_frames [first, stop) in the file, frames, frames_without_detection, detector_fps (frames per
     second of detection and tracking, decoding excluded), detector_seconds, seconds (everything, decoding
-    included), acquisitions (times the person was chosen or re-acquired), rejected (tracker results taken
-    for another person).
+    included), acquisitions (times the person was chosen or re-acquired), acquired_at (those frames), rejected
+    (tracker results taken for another person).
     """
     if settings is None:
         settings = DetectorSettings(min_detection_confidence=min_detection_confidence)
@@ -242,6 +242,7 @@ def detect_keypoints(source: FrameSource, *, person: tuple[float, float] | None 
         "detector_seconds": detecting,
         "seconds": seconds,
         "acquisitions": tracker.acquired,
+        "acquired_at": tracker.acquired_at,
         "rejected": tracker.rejected,
     }
     return KeypointSequence(kp, "blazepose33", source.fps, source.width, source.height, meta=meta)

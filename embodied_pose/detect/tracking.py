@@ -217,7 +217,8 @@ class PersonTracker:
     width, height: image size; fps: frame rate (speeds are per second). person: (x, y) pixel near the
     person to follow, on the first frame (None: the most prominent person).
     Call it once per frame, in order: tracker(image (H, W, 3)) -> (33, 3) landmarks, or None.
-    Counters: `acquired` (choices and re-acquisitions), `rejected` (follow results taken for someone else).
+    Counters: `acquired` (choices and re-acquisitions), `rejected` (follow results taken for someone else);
+    `acquired_at`: the frames of those choices and re-acquisitions (a re-acquisition may be another person).
     """
 
     def __init__(self, follow: LandmarkDetector, find: LandmarkDetector, width: int, height: int, fps: float,
@@ -230,6 +231,8 @@ class PersonTracker:
         self.tracking = False  # the follow detector is on the person
         self.lost_frames = 0  # frames since the person was last seen (or since the start)
         self.acquired = 0
+        self.acquired_at: list[int] = []
+        self.frame = 0  # frames seen so far
         self.rejected = 0
         self.velocity = np.zeros(2)  # mid-hip pixels per frame, smoothed over the frames followed
         self.window: Window | None = None  # the follow window of the last frame
@@ -328,6 +331,7 @@ class PersonTracker:
 
     def __call__(self, image: np.ndarray) -> np.ndarray | None:
         """One frame (H, W, 3) RGB uint8. -> (33, 3) landmarks of the followed person, or None"""
+        self.frame += 1
         followed = self._follow_step(image) if self.tracking else None
         found = followed
         interval = max(1, round(self.config.search_interval * self.fps))
@@ -335,6 +339,7 @@ class PersonTracker:
             found = self._choose_first(image) if self.last is None else self._reacquire(image)
             if found is not None:
                 self.acquired += 1
+                self.acquired_at.append(self.frame - 1)
                 self.tracking = True
                 self._restart_follow()
         if found is None:
