@@ -95,8 +95,10 @@ def test_bad_input_gives_one_clear_line(walk_npz, tmp_path, args, message):
 def test_demo_writes_its_files_and_round_trips(tmp_path):
     lines: list[str] = []
     result = run_demo(tmp_path, scene_name="office", seed=0, echo=lines.append)
-    for name in ("motion.npz", "keypoints.json", "camera.json", "result.npz", "metrics.json"):
-        assert (tmp_path / name).is_file()
+    for name in ("motion.npz", "keypoints.json", "camera.json", "result.npz", "metrics.json", "report.html",
+                 "result.glb", "viewer/three.js", "viewer/viewer.js"):
+        assert (tmp_path / name).is_file(), name
+    assert 'id="ep-view-data"' in (tmp_path / "report.html").read_text()
     assert result["round_trip_exact"] is True
     saved = json.loads((tmp_path / "metrics.json").read_text())  # strict JSON: NaN written as null
     rows = saved["metrics"]
