@@ -925,17 +925,21 @@ def load_cameras(path: str | Path, *, image_size: tuple[int, int] | None = None)
 def load_camera(
     path: str | Path, name: str | None = None, *, image_size: tuple[int, int] | None = None
 ) -> Camera:
-    """Read one camera from a calibration file: the first one, or the one called ``name``.
+    """Read one camera from a calibration file: its only one, or the one called ``name``.
 
     path, image_size: as :func:`load_cameras`. name: camera name (the TOML ``name`` field, or
     the section name when that is absent; the JSON mapping key; the file stem for single-camera
-    files) or None for the first camera.
+    files) or None when the file holds one camera. A file with several and no name is a CameraError
+    listing the names (a rig's first camera is rarely the user's).
     """
     cameras = load_cameras(path, image_size=image_size)
     if name is None:
+        if len(cameras) > 1:
+            raise CameraError(f"{path} holds {len(cameras)} cameras ({', '.join(cameras)}): pick one with "
+                              "--camera-name")
         return next(iter(cameras.values()))
     if name not in cameras:
-        raise CameraError(f"{path}: no camera named {name!r}; available: {list(cameras)}")
+        raise CameraError(f"{path}: no camera named {name!r}; available: {', '.join(cameras)}")
     return cameras[name]
 
 

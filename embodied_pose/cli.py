@@ -4,16 +4,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import click
 import numpy as np
 
 from embodied_pose.atomic_io import interrupts_deferred
 from embodied_pose.json_output import write_json
-
-if TYPE_CHECKING:
-    from embodied_pose.camera import Camera
 
 
 class _CleanErrors(click.Group):
@@ -50,20 +46,6 @@ def _check_out(path: str, option: str, inputs: tuple[str | None, ...] = ()) -> N
     note = check_output_file(path, option, inputs)
     if note:
         click.echo(f"note: {note}")
-
-
-def _one_camera(path: str, name: str | None) -> Camera:
-    """The camera of a calibration file: its only one, or the one called `name` (a file with several needs one:
-    the names are listed)."""
-    from embodied_pose.camera import load_cameras
-
-    cameras = load_cameras(path)
-    if name is None and len(cameras) > 1:
-        raise click.ClickException(f"{path} holds {len(cameras)} cameras ({', '.join(cameras)}): pick one with "
-                                   "--camera-name")
-    if name is not None and name not in cameras:
-        raise click.ClickException(f"{path}: no camera named {name!r}; available: {', '.join(cameras)}")
-    return cameras[name] if name is not None else next(iter(cameras.values()))
 
 
 _CAMERA_NAME = click.option("--camera-name", help="Which camera of a calibration file that holds several.")
@@ -134,7 +116,7 @@ def retarget(source: str, amc: str | None, out: str, height: float | None, fps_o
 def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: bool, place: bool, seed: int,
           out: str, camera_out: str | None, camera_name: str | None) -> None:
     """Synthesise corrupted 2D keypoints of a motion seen by a camera in a scene."""
-    from embodied_pose.camera import save_camera
+    from embodied_pose.camera import load_camera, save_camera
     from embodied_pose.motion.motion import load_motion
     from embodied_pose.motion.placement import place_in_scene
     from embodied_pose.observe.keypoint_file import save_keypoints
@@ -160,7 +142,7 @@ def synth(motion_path: str, scene: str, camera_path: str | None, random_camera: 
         if frac < 1.0:
             click.echo(f"warning: the best camera found keeps the whole body in view in {frac:.0%} of frames")
     else:
-        camera = _one_camera(camera_path, camera_name)
+        camera = load_camera(camera_path, camera_name)
         frac = float(np.mean(frames_in_view(camera, motion.joints())))
         if frac == 0.0:
             raise click.ClickException(f"{camera_path}: the camera never sees the whole body of {motion_path} "
@@ -275,6 +257,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from tqdm import tqdm
 
     from embodied_pose.body import Body
+    from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
     from embodied_pose.export.axes import frame_ranges
     from embodied_pose.input_checks import fit_warnings, keypoint_warnings, start_pose_penetration
@@ -291,7 +274,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     if replaced:
         click.echo(f"note: {replaced}")
     seq = load_keypoints(keypoints_path)
-    camera = _one_camera(camera_path, camera_name)
+    camera = load_camera(camera_path, camera_name)
     check_policy_name(kinematic_policy)  # a bad weights file fails before any work
     check_orientation_name(root_orientation)
     if (seq.width, seq.height) != (camera.width, camera.height):
@@ -470,6 +453,7 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
 def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: str | None, camera_path: str | None,
                allow_unobserved: bool, json_out: str | None, camera_name: str | None) -> None:
     """Export an estimate (result.npz) for another tool: BVH, glTF 2.0 (.glb), OpenSim TRC or SMPL-style npz."""
+    from embodied_pose.camera import load_camera
     from embodied_pose.export import ExportOptions, check_format, export_result
     from embodied_pose.result import load_result
     from embodied_pose.scene import load_scene
@@ -486,7 +470,7 @@ def export_cmd(result_path: str, fmt: str, out: str, up: str, unit: str, scene: 
         beside = Path(result_path).with_name("camera.json")
         if camera_path is None and beside.is_file():
             camera_path = str(beside)
-        camera = _one_camera(camera_path, camera_name) if camera_path is not None else None
+        camera = load_camera(camera_path, camera_name) if camera_path is not None else None
     notes = export_result(result, fmt, out, options, scene=the_scene, camera=camera, source=result_path)
     if fmt == "gltf" and the_scene is None:
         notes.append("no --scene: the glTF file has the body and the camera, no furniture")

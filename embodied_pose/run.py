@@ -25,7 +25,7 @@ import numpy as np
 from embodied_pose.atomic_io import interrupts_deferred
 from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.skeleton import Body
-from embodied_pose.camera import Camera, load_cameras, pixels_in_image, save_camera
+from embodied_pose.camera import Camera, CameraError, load_camera, pixels_in_image, save_camera
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
@@ -159,12 +159,10 @@ def camera_from_file(path: str | Path, width: int, height: int, name: str | None
     path = Path(path)
     if not path.exists():
         raise RunError(f"--camera {path}: no such file (give a camera file or 'auto')")
-    cameras = load_cameras(path, image_size=(width, height))
-    if name is None and len(cameras) > 1:
-        raise RunError(f"{path} holds {len(cameras)} cameras ({', '.join(cameras)}): pick one with --camera-name")
-    if name is not None and name not in cameras:
-        raise RunError(f"{path}: no camera named {name!r}; available: {', '.join(cameras)}")
-    camera = cameras[name] if name is not None else next(iter(cameras.values()))
+    try:
+        camera = load_camera(path, name, image_size=(width, height))
+    except CameraError as exc:
+        raise RunError(str(exc)) from None
     return fit_camera_to_image(camera, width, height, str(path))
 
 

@@ -394,7 +394,9 @@ def test_multi_camera_toml_and_json(tmp_path: Path) -> None:
             np.testing.assert_allclose(loaded[name].R, cam.R, rtol=0, atol=1e-14)
             if suffix == ".json":
                 assert loaded[name] == cam
-        assert load_camera(path) == loaded["cam_01"]
+        with pytest.raises(CameraError, match=r"holds 2 cameras \(cam_01, cam 2\): pick one with --camera-name"):
+            load_camera(path)
+        assert load_camera(path, "cam_01") == loaded["cam_01"]
         assert load_camera(path, "cam 2") == loaded["cam 2"]
         with pytest.raises(CameraError, match="no camera named 'nope'"):
             load_camera(path, "nope")
