@@ -259,7 +259,6 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     from embodied_pose.body import Body
     from embodied_pose.camera import load_camera
     from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
-    from embodied_pose.export.axes import frame_ranges
     from embodied_pose.input_checks import fit_warnings, keypoint_warnings, start_pose_penetration
     from embodied_pose.observe.keypoint_file import load_keypoints
     from embodied_pose.orientation_tcn import check_orientation_name
@@ -280,14 +279,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     if (seq.width, seq.height) != (camera.width, camera.height):
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
                    f"{camera.width}x{camera.height}")
-    kp = seq.ep12()
-    warnings = keypoint_warnings(kp, camera.width, camera.height, keypoints_path)  # bad points become missing
-    if seq.non_finite_points:
-        frames = np.zeros(len(seq), bool)
-        frames[[t for t, _ in seq.non_finite_points]] = True
-        warnings.insert(0, f"{keypoints_path}: {len(seq.non_finite_points)} keypoints in {int(frames.sum())} frames "
-                           f"have NaN or infinite pixels but a confidence; left out as missing (frames "
-                           f"{frame_ranges(frames)})")
+    kp, warnings = keypoint_warnings(seq, camera.width, camera.height, keypoints_path)  # bad points: missing
     for line in warnings:
         click.echo(f"warning: {line}")
     bad = ~np.isfinite(kp[..., :2]).all(axis=-1) | (kp[..., 2] < 0.1)

@@ -13,6 +13,7 @@ import numpy as np
 from embodied_pose.body.kinematics import forward_kinematics
 from embodied_pose.body.skeleton import JOINT_NAMES, Body
 from embodied_pose.export.axes import frame_ranges
+from embodied_pose.observe.keypoint_file import KeypointSequence
 from embodied_pose.scene import Scene
 
 __all__ = ["MAX_REPROJECTION_FRACTION", "MAX_ROOT_SPEED", "OUTSIDE_MARGIN", "START_PENETRATION_M", "fit_warnings",
@@ -32,34 +33,31 @@ OUTSIDE_MARGIN = 0.5
 START_PENETRATION_M = 0.05
 
 
-def keypoint_warnings(kp: np.ndarray, width: int, height: int, source: str) -> list[str]:
-    """Turn unusable keypoints into missing ones (in place) and describe them.
+def keypoint_warnings(seq: KeypointSequence, width: int, height: int, source: str) -> tuple[np.ndarray, list[str]]:
+    """The sequence's 12 keypoints with the unusable ones made missing, and what they were.
 
-    kp: (T, K, 3) pixels + confidence, changed in place: a point with a non-finite coordinate but a confidence,
-    or one more than OUTSIDE_MARGIN of the image size outside it, gets NaN pixels and confidence 0.
-    -> warnings, one line per kind of problem, naming the file, the count and the frames
+    Points read with NaN or infinite pixels but a confidence are missing already (`KeypointSequence`
+    records them); finite points more than OUTSIDE_MARGIN of the image size outside it become missing here.
+    -> (keypoints (T, 12, 3), warnings: one line per kind of problem, naming the file, the count and the frames)
     """
-    xy, conf = kp[..., :2], kp[..., 2]
-    confident = np.isfinite(conf) & (conf > 0)
-    finite = np.isfinite(xy).all(axis=-1)
-    non_finite = np.isinf(xy).any(axis=-1) | (~finite & confident)  # NaN with no confidence: simply missing
-    with np.errstate(invalid="ignore"):
-        mx, my = OUTSIDE_MARGIN * width, OUTSIDE_MARGIN * height
-        far = finite & confident & ((xy[..., 0] < -mx) | (xy[..., 0] > width + mx) | (xy[..., 1] < -my)
-                                    | (xy[..., 1] > height + my))
+    kp = seq.ep12()
     warnings = []
-    for mask, what in ((non_finite, "have infinite or non-finite pixel coordinates"),
-                       (far, f"lie far outside the {width}x{height} image (beyond {OUTSIDE_MARGIN:.0%} of its size)")):
-        if mask.any():
-            frames = mask.any(axis=1)
-            warnings.append(f"{source}: {int(mask.sum())} keypoints in {int(frames.sum())} frames {what}; left out "
-                            f"as missing (frames {frame_ranges(frames)})")
-            kp[mask] = [np.nan, np.nan, 0.0]
-    if np.isfinite(conf).all() and (conf > 1.0 + 1e-6).any():
-        frames = (conf > 1.0 + 1e-6).any(axis=1)
-        warnings.append(f"{source}: confidences above 1 in {int(frames.sum())} frames (frames {frame_ranges(frames)});"
-                        " read as certain")
-    return warnings
+    if seq.non_finite_points:
+        frames = np.zeros(len(seq), bool)
+        frames[[t for t, _ in seq.non_finite_points]] = True
+        warnings.append(f"{source}: {len(seq.non_finite_points)} keypoints in {int(frames.sum())} frames have NaN or "
+                        f"infinite pixels but a confidence; left out as missing (frames {frame_ranges(frames)})")
+    xy = kp[..., :2]
+    mx, my = OUTSIDE_MARGIN * width, OUTSIDE_MARGIN * height
+    with np.errstate(invalid="ignore"):  # missing points are NaN: never far
+        far = (xy[..., 0] < -mx) | (xy[..., 0] > width + mx) | (xy[..., 1] < -my) | (xy[..., 1] > height + my)
+    if far.any():
+        frames = far.any(axis=1)
+        warnings.append(f"{source}: {int(far.sum())} keypoints in {int(frames.sum())} frames lie far outside the "
+                        f"{width}x{height} image (beyond {OUTSIDE_MARGIN:.0%} of its size); left out as missing "
+                        f"(frames {frame_ranges(frames)})")
+        kp[far] = [np.nan, np.nan, 0.0]
+    return kp, warnings
 
 
 def start_pose_penetration(body: Body, pose: np.ndarray, scene: Scene) -> str | None:

@@ -153,14 +153,19 @@ def test_keypoints_far_outside_the_image_are_left_out_and_said(observed, tmp_pat
     assert "far outside" in json.loads((tmp_path / "h.json").read_text())["warnings"][0]
 
 
-def test_infinite_coordinates_are_named(tmp_path):
+def test_infinite_coordinates_and_far_points_are_named():
+    from embodied_pose.observe.keypoint_file import KeypointSequence
+
     kp = np.full((5, 12, 3), 100.0)
     kp[..., 2] = 1.0
     kp[2, 3, 0] = np.inf
     kp[4, 0, 1] = -np.inf
-    lines = keypoint_warnings(kp, 640, 480, "k.json")
-    assert len(lines) == 1 and "2 keypoints in 2 frames have infinite" in lines[0] and "frames 2, 4" in lines[0]
-    assert np.isnan(kp[2, 3, 0]) and kp[2, 3, 2] == 0.0 and kp[0, 0, 2] == 1.0
+    kp[1, 5, 0] = 5000.0  # 640 px wide: far outside
+    clean, lines = keypoint_warnings(KeypointSequence(kp, "ep12", 30.0, 640, 480), 640, 480, "k.json")
+    assert len(lines) == 2
+    assert "2 keypoints in 2 frames have NaN or infinite" in lines[0] and "frames 2, 4" in lines[0]
+    assert "1 keypoints in 1 frames lie far outside" in lines[1] and "frames 1" in lines[1]
+    assert np.isnan(clean[2, 3, 0]) and clean[2, 3, 2] == 0.0 and clean[1, 5, 2] == 0.0 and clean[0, 0, 2] == 1.0
 
 
 @pytest.mark.parametrize("fps", [1e6, 0.01])
