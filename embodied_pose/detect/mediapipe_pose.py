@@ -106,7 +106,7 @@ def native_stderr_silenced() -> Iterator[None]:
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 2)
-        if getattr(python_stderr, "fileno", None) is not None and _is_fd2(python_stderr):
+        if _is_fd2(python_stderr):
             sys.stderr = real  # the interpreter's own stderr is fd 2: keep it on the real one
         yield
     finally:
