@@ -22,9 +22,22 @@ Printed: median and 90th percentile of |camera height error| (m), |pitch error| 
 |focal error| (%) where fitted, the share of runs whose height error lies within 2 std of the reported
 uncertainty, refusals, and the run time per estimate.
 
+Conditions (`--conditions LIBRARY`): what real footage has and the walks do not. Held-out motion from the
+motion library's validation and test splits (subjects never trained or tuned on): walks (HDM05 sneaking,
+SFU walks), standing idle (ReActIdle, 4 s windows), one-leg stances (HDM05 elbow-to-knee, kicks), squats,
+reaching high, bending to the floor. Cameras from `observe.framing.frame_camera`: portrait 1080x1920 or
+landscape 1920x1080, pitched 0-35 deg down, rolled up to +-30 deg, 55-80 deg field of view on the long side,
+the whole body in view or the feet cut off by the bottom edge (a quarter of the runs). Keypoints with a
+detector's definitions (`DETECTOR_OFFSETS`, sampled per sequence) and the default corruption. Cases:
+"focal" (the true focal and the person's true stature), "focal, height 1.70" (the stature assumed 1.70 m),
+"fov prior" (nothing given). Printed per condition group: errors as above, the share of runs whose truth
+lies within the reported 2-sigma interval for height and for pitch, and the share the fit flagged as
+uncertain.
+
 Usage::
 
     OPENBLAS_NUM_THREADS=1 python bench/bench_camera_auto.py [--seeds 3] [--long] [--json PATH]
+    OPENBLAS_NUM_THREADS=1 python bench/bench_camera_auto.py --no-clips --conditions out/library [--per-group 12]
 """
 
 from __future__ import annotations
@@ -46,8 +59,9 @@ from embodied_pose.json_output import write_json
 from embodied_pose.motion.motion import Motion
 from embodied_pose.motion.placement import move_motion, place_in_scene
 from embodied_pose.motion.retarget import body_stature, retarget_file
+from embodied_pose.observe.framing import Framing, FramingError, frame_camera
 from embodied_pose.observe.keypoint_file import KeypointSequence
-from embodied_pose.observe.synthetic import CameraSampling, sample_camera, synthesize
+from embodied_pose.observe.synthetic import CameraSampling, DefinitionOffsets, sample_camera, synthesize
 from embodied_pose.scene import builtin_scene
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mocap" / "cmu"
@@ -156,7 +170,13 @@ def clip_paths() -> list[tuple[str, Path]]:
     return out
 
 
-def clips_benchmark(seeds: int) -> dict:
+def sampled_offsets(rng: np.random.Generator) -> DefinitionOffsets:
+    """A detector's keypoint definitions drawn from `DETECTOR_OFFSETS`."""
+    return DefinitionOffsets(**{n: float(rng.uniform(*r)) for n, r in DETECTOR_OFFSETS.items()})
+
+
+def clips_benchmark(seeds: int, detector_offsets: bool = False) -> dict:
+    """The CMU walks; detector_offsets: project a detector's keypoint definitions instead of our joints."""
     scene = builtin_scene("office")
     clips = clip_paths()
     runs: list[dict] = []
@@ -169,7 +189,8 @@ def clips_benchmark(seeds: int) -> dict:
                     rng = np.random.default_rng([seed, ci, si])
                     camera, _ = sample_camera(motion, rng, scene, sampling)
                     camera = rolled(camera, rng.uniform(-MAX_ROLL_DEG, MAX_ROLL_DEG))
-                    kp = synthesize(motion, camera, scene, seed=seed).keypoints
+                    offsets = sampled_offsets(rng) if detector_offsets else None
+                    kp = synthesize(motion, camera, scene, seed=seed, offsets=offsets).keypoints
                     for case in CASES:
                         r = one_run(stature, camera, kp, case)
                         runs.append({"clip": name, "seed": seed, "sampling": sampling_name, "case": case,
@@ -222,14 +243,173 @@ def long_benchmark(seeds: int) -> dict:
     return {"summary": table, "runs": runs}
 
 
+# --------------------------------------------------------------------------------------------- conditions
+
+#: held-out motion groups: (source, category, description substring or "")
+CONDITION_GROUPS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "walk": (("hdm05", "walk", ""), ("sfu_accad", "walk", "")),
+    "idle": (("reactidle", "idle", ""),),
+    "one leg": (("hdm05", "exercise", "elbowToKnee"), ("hdm05", "kick", "")),
+    "squat": (("hdm05", "squat", ""),),
+    "reach": (("hdm05", "reach", ""),),
+    "bend": (("hdm05", "bend", ""),),
+}
+#: a detector's keypoint definitions against our joints, sampled per sequence (m, uniform ranges; positive
+#: = up the body). Measured with mediapipe on the shared Sports2D walker (bench/bench_detector_offsets.py):
+#: its 2D hip points sit 3-5 cm below our hip joints (+-2-3 cm), its ankles up to 5 cm above or its knees
+#: up to 4 cm below, depending on which points are taken to match; the shoulders were not separable.
+DETECTOR_OFFSETS = {"hip": (-0.06, 0.0), "shoulder": (-0.02, 0.02), "knee": (-0.03, 0.01), "ankle": (-0.01, 0.04)}
+CONDITION_CASES = ("focal", "focal, height 1.70", "focal, camera height", "fov prior")
+WINDOW_S = 5.0
+ASSUMED_STATURE_SIGMA = 0.06  # an adult's stature unknown: 1.70 m +- 6 %
+
+
+def held_out_clips(library_path: Path) -> dict[str, list[dict]]:
+    """Index entries of each condition group from the library's validation and test splits."""
+    from embodied_pose.dataset.library import MotionLibrary
+
+    lib = MotionLibrary(library_path)
+    out: dict[str, list[dict]] = {}
+    for group, selectors in CONDITION_GROUPS.items():
+        entries = []
+        for source, category, name in selectors:
+            for split in ("validation", "test"):
+                entries += [e for e in lib.clips(split, source=source, category=category) if name in e["id"]]
+        out[group] = sorted(entries, key=lambda e: e["id"])
+    return out
+
+
+def condition_run(kp: KeypointSequence, camera: Camera, height: float, case: str) -> dict:
+    """One estimate of the conditions suite. -> errors, reported std, coverage, flags (or the refusal)"""
+    truth = camera_attitude(camera)
+    kwargs: dict = {"focal_px": float(camera.K[0, 0])} if case.startswith("focal") else {}
+    if "1.70" in case:
+        kwargs["stature_sigma"] = ASSUMED_STATURE_SIGMA
+    if "camera height" in case:
+        kwargs["camera_height"] = truth["camera_height"] + float(np.random.default_rng(len(kp)).normal(0.0, 0.03))
+    start = time.perf_counter()
+    try:
+        est = estimate_camera(kp, 1.70 if "1.70" in case else height, **kwargs)
+    except AutoCameraError as exc:
+        return {"refused": str(exc), "seconds": time.perf_counter() - start}
+    s = est.std
+    h_err, p_err = est.camera_height - truth["camera_height"], est.pitch_deg - truth["pitch_deg"]
+    return {
+        "height_err": h_err, "pitch_err": p_err, "roll_err": est.roll_deg - truth["roll_deg"],
+        "focal_err_pct": 100.0 * (est.focal_px / camera.K[0, 0] - 1.0) if not kwargs else float("nan"),
+        "height_std": s["camera_height"], "pitch_std": s["pitch_deg"],
+        "height_within_2std": bool(abs(h_err) <= 2 * s["camera_height"]),
+        "pitch_within_2std": bool(abs(p_err) <= 2 * s["pitch_deg"]),
+        "flagged": bool(getattr(est, "warnings", ())), "warnings": list(getattr(est, "warnings", ())),
+        "seconds": time.perf_counter() - start, "frames_used": est.frames_used, "residual_px": est.residual_px,
+        "truth": truth, "estimate": {"camera_height": est.camera_height, "pitch_deg": est.pitch_deg,
+                                     "roll_deg": est.roll_deg, "focal_px": est.focal_px},
+    }
+
+
+def summarise_conditions(runs: list[dict]) -> dict:
+    """summarise() plus pitch coverage and the flagged share."""
+    out = summarise(runs)
+    ok = [r for r in runs if "refused" not in r]
+    if ok:
+        out["pitch_within_2std"] = float(np.mean([r["pitch_within_2std"] for r in ok]))
+        out["flagged"] = float(np.mean([r["flagged"] for r in ok]))
+    return out
+
+
+def conditions_benchmark(library_path: Path, per_group: int, seed: int = 0, groups_only: tuple[str, ...] = ()) -> dict:
+    """The conditions suite (module docstring). -> {"summary": {case: {group: figures}}, "runs": [...]}"""
+    from embodied_pose.dataset.library import MotionLibrary
+
+    lib = MotionLibrary(library_path)
+    groups = held_out_clips(library_path)
+    if groups_only:
+        groups = {g: e for g, e in groups.items() if g in groups_only}
+    runs: list[dict] = []
+    with tqdm(total=per_group * len(groups), unit="seq", desc="conditions") as bar:
+        for gi, (group, entries) in enumerate(groups.items()):
+            if not entries:
+                print(f"(no held-out clips for {group!r} in {library_path})")
+                bar.update(per_group)
+                continue
+            gi = list(CONDITION_GROUPS).index(group)  # the same sequences with or without --groups
+            for k in range(per_group):
+                rng = np.random.default_rng([seed, gi, k])
+                entry = entries[k % len(entries)]
+                motion = lib.load(entry)
+                window = int(WINDOW_S * motion.fps)
+                if len(motion) > window:
+                    start = int(rng.integers(0, len(motion) - window))
+                    motion = motion.slice(start, start + window)
+                framing = Framing(portrait=bool(rng.random() < 0.5), feet_cut=bool(rng.random() < 0.25))
+                try:
+                    camera = frame_camera(motion, rng, framing)
+                except FramingError:
+                    bar.update(1)
+                    continue
+                offsets = sampled_offsets(rng)
+                kp = synthesize(motion, camera, seed=int(rng.integers(1 << 30)), offsets=offsets).keypoints
+                truth = camera_attitude(camera)
+                stature = body_stature(motion.body)
+                condition = {
+                    "group": group, "clip": entry["id"], "frames": len(motion),
+                    "image": "portrait" if framing.portrait else "landscape",
+                    "view": "feet cut" if framing.feet_cut else "whole body",
+                    "pitch_bin": ("pitch 0-12" if truth["pitch_deg"] < 12 else "pitch 12-24"
+                                  if truth["pitch_deg"] < 24 else "pitch 24-35"),
+                    "roll_bin": "roll 0-10" if abs(truth["roll_deg"]) < 10 else "roll 10-30",
+                    "stature": stature, "offsets": asdict(offsets),
+                }
+                for case in CONDITION_CASES:
+                    runs.append({**condition, "case": case,
+                                 **condition_run(kp, camera, stature, case)})
+                bar.update(1)
+    summary: dict = {}
+    for case in CONDITION_CASES:
+        sel = [r for r in runs if r["case"] == case]
+        table = {"all": summarise_conditions(sel)}
+        for key in ("group", "image", "view", "pitch_bin", "roll_bin"):
+            for value in dict.fromkeys(r[key] for r in sel):
+                table[f"{key.replace('_bin', '')}: {value}"] = summarise_conditions(
+                    [r for r in sel if r[key] == value])
+        summary[case] = table
+        print_conditions(f"conditions / {case} ({len(sel)} runs, held-out clips)", table)
+    return {"summary": summary, "runs": runs, "per_group": per_group, "detector_offsets": DETECTOR_OFFSETS}
+
+
+def print_conditions(title: str, table: dict[str, dict]) -> None:
+    print(f"\n{title}")
+    print(f"{'':24s} {'runs':>4s} {'ref':>3s} | {'height m':>11s} | {'pitch deg':>11s} | {'roll':>5s} | "
+          f"{'focal%':>6s} | {'h 2sd':>5s} {'p 2sd':>5s} | {'flag':>4s}")
+    for name, s in table.items():
+        def cell(key: str, fmt: str, s: dict = s) -> str:
+            return format(s[key], fmt) if key in s else "-".rjust(len(format(0.0, fmt)))
+        print(f"{name:24s} {s['runs']:4d} {s['refused']:3d} | {cell('height_m_median', '5.2f')} "
+              f"{cell('height_m_p90', '5.2f')} | {cell('pitch_deg_median', '5.1f')} {cell('pitch_deg_p90', '5.1f')} | "
+              f"{cell('roll_deg_median', '5.1f')} | {cell('focal_pct_median', '6.1f')} | "
+              f"{cell('height_within_2std', '5.0%')} {cell('pitch_within_2std', '5.0%')} | {cell('flagged', '4.0%')}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--long", action="store_true", help="also the chained long walks")
     parser.add_argument("--long-seeds", type=int, default=4)
+    parser.add_argument("--no-clips", action="store_true", help="skip the CMU walks")
+    parser.add_argument("--detector-offsets", action="store_true",
+                        help="CMU walks: keypoints with a detector's definitions (DETECTOR_OFFSETS)")
+    parser.add_argument("--conditions", type=Path, metavar="LIBRARY",
+                        help="also the conditions suite on this motion library's held-out clips")
+    parser.add_argument("--per-group", type=int, default=12, help="sequences per motion group (conditions)")
+    parser.add_argument("--groups", default="", help="conditions: only these motion groups (comma-separated)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    figures = {"config": asdict(AutoCameraConfig()), "clips": clips_benchmark(args.seeds)}
+    figures: dict = {"config": asdict(AutoCameraConfig())}
+    if not args.no_clips:
+        figures["clips"] = clips_benchmark(args.seeds, args.detector_offsets)
+    if args.conditions:
+        groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
+        figures["conditions"] = conditions_benchmark(args.conditions, args.per_group, groups_only=groups)
     if args.long:
         figures["long"] = long_benchmark(args.long_seeds)
     if args.json:

@@ -353,13 +353,17 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
               help="Camera file (JSON, Pose2Sim TOML, OpenCV YAML) or 'auto' (from the person over a flat floor).")
 @click.option("--camera-name", help="Which camera of a calibration file that holds several.")
 @click.option("--scene", default="empty", show_default=True, help="Scene JSON/MJCF file or built-in name.")
-@click.option("--height", type=float, default=1.75, show_default=True, help="The person's height in metres.")
+@click.option("--height", type=float, help="The person's height in metres (default 1.75, which --camera auto then "
+              "treats as a guess, +-6 %).")
 @click.option("--mass", type=float, help="Body mass in kg (default: from height at BMI 22.5).")
 @click.option("--person", help="'x,y': follow the person nearest this pixel on the first frame (default: the most "
               "prominent).")
 @click.option("--fps", type=float, help="Override the video's frame rate (image folders default to 30).")
 @click.option("--focal", "focal_px", type=float, help="Focal length in pixels for --camera auto.")
 @click.option("--fov", "fov_deg", type=float, help="Horizontal field of view in degrees for --camera auto.")
+@click.option("--camera-height", "camera_height", type=float,
+              help="The camera's height above the floor in metres, if you measured it (--camera auto): with it the "
+              "pitch of a person who stands still is determined.")
 @click.option("--physics/--no-physics", default=True, show_default=True,
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
@@ -375,9 +379,10 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
               "cluster's CPUs).")
 @click.option("--ray-address", help="Batch: run the videos on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Also write the run summary as JSON here.")
-def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: str, height: float, mass: float | None,
-        person: str | None,
-        fps: float | None, focal_px: float | None, fov_deg: float | None, physics: bool, kinematic_policy: str,
+def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: str, height: float | None,
+        mass: float | None, person: str | None,
+        fps: float | None, focal_px: float | None, fov_deg: float | None, camera_height: float | None, physics: bool,
+        kinematic_policy: str,
         root_orientation: str, renders: bool, exports: str, out_dir: str, workers: int | None,
         ray_address: str | None, json_out: str | None) -> None:
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
@@ -386,8 +391,10 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
     from embodied_pose.run import RunInterrupted, RunOptions, run_video
 
     formats = tuple(f.strip() for f in exports.split(",") if f.strip())
-    options = RunOptions(camera=camera, camera_name=camera_name, scene=scene, height=height, mass=mass,
-                         person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg, physics=physics,
+    options = RunOptions(camera=camera, camera_name=camera_name, scene=scene,
+                         height=1.75 if height is None else height, height_given=height is not None, mass=mass,
+                         person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg,
+                         camera_height=camera_height, physics=physics,
                          kinematic_policy=kinematic_policy, root_orientation=root_orientation, renders=renders,
                          exports=formats)
     batch = batch_inputs(videos)

@@ -40,8 +40,8 @@ if TYPE_CHECKING:
 
 # Fewer frames than this and a run has nothing to estimate.
 MIN_FRAMES = 2
-# An auto camera whose height is less certain than this (1 sigma, metres) gets a note.
-AUTO_CAMERA_UNCERTAIN_M = 0.25
+# The stature's relative uncertainty when the user gave no --height (adults: about 1.70 m +- 6 %).
+ASSUMED_STATURE_SIGMA = 0.06
 
 
 class RunError(ValueError):
@@ -52,20 +52,23 @@ class RunError(ValueError):
 class RunOptions:
     """Settings of one `run`. camera: a camera file or "auto"; camera_name: which camera of a file that
     holds several; scene: a scene file or built-in name; height (m) and mass (kg) of the person;
-    focal_px / fov_deg: intrinsics for the auto camera; person: (x, y) pixel near the person to follow;
-    fps: override the video's frame rate; kinematic_policy / root_orientation: as `EstimatorConfig`'s;
-    renders: write overlay.mp4 and scene.mp4; exports: formats of `embodied_pose.export` to write beside the
-    result. Checked on creation."""
+    height_given: whether the user gave the height (the auto camera treats a default one as uncertain);
+    focal_px / fov_deg: intrinsics for the auto camera; camera_height: its measured height (m); person:
+    (x, y) pixel near the person to follow; fps: override the video's frame rate; kinematic_policy /
+    root_orientation: as `EstimatorConfig`'s; renders: write overlay.mp4 and scene.mp4; exports: formats of
+    `embodied_pose.export` to write beside the result. Checked on creation."""
 
     camera: str = "auto"
     camera_name: str | None = None
     scene: str = "empty"
     height: float = 1.75
+    height_given: bool = True
     mass: float | None = None
     person: tuple[float, float] | None = None
     fps: float | None = None
     focal_px: float | None = None
     fov_deg: float | None = None
+    camera_height: float | None = None
     physics: bool = True
     kinematic_policy: str = "model-based"
     root_orientation: str = "learned"
@@ -99,6 +102,11 @@ class RunOptions:
             raise RunError("give --focal or --fov, not both")
         if self.camera != "auto" and (self.focal_px is not None or self.fov_deg is not None):
             raise RunError(f"--focal / --fov apply to --camera auto only; {self.camera} has its own intrinsics")
+        if self.camera_height is not None and not (np.isfinite(self.camera_height)
+                                                   and 0.05 <= self.camera_height <= 100.0):
+            raise RunError(f"--camera-height must be 0.05-100 m above the floor, got {self.camera_height}")
+        if self.camera != "auto" and self.camera_height is not None:
+            raise RunError(f"--camera-height applies to --camera auto only; {self.camera} has its own pose")
         if self.camera == "auto" and self.camera_name is not None:
             raise RunError("--camera-name applies to a camera file, not to --camera auto")
 
@@ -167,18 +175,18 @@ def camera_from_file(path: str | Path, width: int, height: int, name: str | None
 
 
 def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | None = None,
-                    fov_deg: float | None = None) -> tuple[Camera, dict, list[str]]:
+                    fov_deg: float | None = None, camera_height: float | None = None,
+                    height_given: bool = True) -> tuple[Camera, dict, list[str]]:
     """`--camera auto`: the camera estimated from the detected person (an upright adult of `height` m on a
-    flat floor). seq: the detections. -> (camera, figures for JSON, notes)"""
+    flat floor). seq: the detections; height_given: False when `height` is a default (then uncertain by
+    `ASSUMED_STATURE_SIGMA`). -> (camera, figures for JSON, notes: the estimate and each of its warnings)"""
     from embodied_pose.camera_auto import estimate_camera
 
-    auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg)
-    notes = [f"{auto.summary()} (the person assumed {height:.2f} m tall)"]
-    height_std = float(auto.std.get("camera_height", 0.0))
-    if height_std > AUTO_CAMERA_UNCERTAIN_M:
-        notes.append(f"the auto camera is uncertain (height +- {height_std:.2f} m): a walk across the image at a "
-                     "constant distance constrains it weakly; give --focal, --fov or a camera file if you can")
-    return auto.camera, {"source": "auto", **auto.to_dict()}, notes
+    auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg, camera_height=camera_height,
+                           stature_sigma=None if height_given else ASSUMED_STATURE_SIGMA)
+    assumed = "" if height_given else ", a default: give --height"
+    notes = [f"{auto.summary()} (the person assumed {height:.2f} m tall{assumed})", *auto.warnings]
+    return auto.camera, {"source": "auto", "height_given": height_given, **auto.to_dict()}, notes
 
 
 # Files a run writes; a re-run into the same folder removes the old ones first (keypoints.json stays: it
@@ -283,7 +291,8 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     start = time.perf_counter()
     if camera is None:
         camera, camera_figures, camera_notes = auto_camera_for(seq, opts.height, focal_px=opts.focal_px,
-                                                               fov_deg=opts.fov_deg)
+                                                               fov_deg=opts.fov_deg, camera_height=opts.camera_height,
+                                                               height_given=opts.height_given)
         notes += camera_notes
         if scene.primitives:
             notes.append("the auto camera defines its own room frame (camera above the origin, looking along "

@@ -22,6 +22,7 @@ from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.camera import Camera
 from embodied_pose.camera_auto import (
     AutoCamera,
+    AutoCameraConfig,
     AutoCameraError,
     auto_camera,
     camera_attitude,
@@ -82,9 +83,24 @@ def upright_line_keypoints(camera: Camera, height: float = 1.75, frames: int = 6
     kp3 = np.zeros((frames, 12, 3))
     for m, idx in enumerate(([10, 11], [8, 9], [7], [0, 1, 2])):
         kp3[:, idx] = (floor + [0.0, 0.0, z[m]])[:, None]
+    kp3[:, 3:7] = kp3[:, [7]]  # arms hanging: elbows and wrists at the hips
+    facing_shoulders(kp3, camera, height)
     px, _ = camera.project(kp3)
     return KeypointSequence(np.concatenate([px, np.ones((frames, 12, 1))], axis=-1), "ep12", 30.0, camera.width,
                             camera.height)
+
+
+def facing_shoulders(kp3: np.ndarray, camera: Camera, height: float) -> None:
+    """Put the shoulders (ep12 1 right, 2 left) of kp3 (T, 12, 3) the model's half shoulder width to each
+    side of the neck, the body facing the camera."""
+    from embodied_pose.camera_auto import SHOULDER_HALF_WIDTH
+
+    w = SHOULDER_HALF_WIDTH * height
+    to_cam = camera.center[:2] - kp3[:, 0, :2]
+    psi = np.arctan2(to_cam[:, 1], to_cam[:, 0])
+    left = np.stack([-np.sin(psi), np.cos(psi), 0.0 * psi], axis=1)
+    kp3[:, 1] = kp3[:, 0] - w * left
+    kp3[:, 2] = kp3[:, 0] + w * left
 
 
 # ---------------------------------------------------------------------------------------------- geometry
@@ -120,7 +136,8 @@ def test_exact_upright_person_gives_the_camera():
     camera = rolled(Camera.look_at([0.0, 0.0, 1.3], [5.0, 0.0, 0.8], 60.0, 1280, 720), 3.0)
     est = estimate_camera(upright_line_keypoints(camera), 1.75, focal_px=float(camera.K[0, 0]))
     h, pitch, roll = errors(est, camera)
-    assert h < 5e-3 and pitch < 0.05 and roll < 0.05
+    # the priors (pitch 10 +- 20 deg, the body's proportions) pull a noise-free fit by about a centimetre
+    assert h < 0.02 and pitch < 0.2 and roll < 0.25, (h, pitch, roll)
     assert est.residual_px < 0.1
     assert est.frames_used == 60
     assert est.focal_source == "given"
@@ -141,7 +158,7 @@ def test_recovers_a_sampled_camera_from_a_long_walk(seed):
     known = estimate_camera(kp, stature, focal_px=float(camera.K[0, 0]))
     h, pitch, roll = errors(known, camera)
     assert h < 0.25 and pitch < 2.5 and roll < 0.6, (h, pitch, roll)
-    assert known.frames_used > 200
+    assert known.frames_used > 120  # of 340: the posture tests keep the upright frames
     prior = estimate_camera(kp, stature)  # the 60 deg FOV prior, focal fitted
     h, pitch, roll = errors(prior, camera)
     assert h < 0.2 and pitch < 4.5 and roll < 0.6, (h, pitch, roll)
@@ -214,7 +231,9 @@ def test_low_confidence_points_are_missing():
     camera = Camera.look_at([0.0, 0.0, 1.3], [5.0, 0.0, 0.8], 60.0, 1280, 720)
     kp = upright_line_keypoints(camera)
     arr = kp.keypoints.copy()
-    arr[:, 10, 2] = 0.05  # right ankle below the 0.1 confidence threshold everywhere
+    arr[:, 10, 2] = 0.05  # right ankle below the 0.1 confidence threshold everywhere: the knees stand in
+    assert estimate_camera(KeypointSequence(arr, "ep12", 30.0, 1280, 720), 1.75).cues["frames_no_feet"] == 60
+    arr[:, 8, 2] = 0.05  # and the right knee: nothing below the hip
     with pytest.raises(AutoCameraError, match="missing keypoints 60"):
         estimate_camera(KeypointSequence(arr, "ep12", 30.0, 1280, 720), 1.75)
 
@@ -228,9 +247,12 @@ def test_not_upright_frames_are_counted():
 
 
 def test_camera_below_the_floor_is_refused():
+    """Without the camera's height and pitch priors (which keep a fit above the floor) the fit reaches the
+    truth, a camera under the floor, and that is refused."""
     camera = Camera.look_at([0.0, 0.0, -0.3], [5.0, 0.0, -0.1], 60.0, 1280, 720)
     with pytest.raises(AutoCameraError, match="on or below the floor"):
-        estimate_camera(upright_line_keypoints(camera), 1.75, focal_px=float(camera.K[0, 0]))
+        estimate_camera(upright_line_keypoints(camera), 1.75, focal_px=float(camera.K[0, 0]),
+                        config=AutoCameraConfig(height_prior=None, pitch_prior=None))
 
 
 def test_bad_arguments():
@@ -265,3 +287,94 @@ def test_real_walk_gives_a_plausible_camera():
         assert est.frames_used > 100
         assert 1.0 < est.camera_height < 4.0 and abs(est.pitch_deg) < 10.0 and abs(est.roll_deg) < 5.0
         assert est.inlier_fraction > 0.9
+
+
+# ---------------------------------------------------------------------------------------------- real-footage conditions
+
+
+def standing_person(seconds: float = 4.0, fps: float = 30.0) -> Motion:
+    """The shipped walk's body standing on the floor, arms hanging (the rest pose's arms turned down 75 deg
+    about the forward axis at the shoulders), swaying 2 cm, for `seconds`."""
+    from embodied_pose.body.skeleton import POSE_DIM
+    from embodied_pose.motion.retarget import lowest_foot_points
+
+    body = shipped_walk().body
+    T = int(seconds * fps)
+    pose = np.zeros((T, POSE_DIM))
+    shoulder = {16: -1.0, 17: 1.0}  # SMPL L_shoulder, R_shoulder: rotation vector about +x (rad sign)
+    for joint, sign in shoulder.items():
+        pose[:, 6 + 3 * (joint - 1)] = sign * np.radians(75.0)
+    pose[:, 2] -= float(lowest_foot_points(body, pose[:1]).min())
+    t = np.arange(T) / fps
+    pose[:, 0] += 0.02 * np.sin(2 * np.pi * 0.3 * t)
+    pose[:, 1] += 0.01 * np.sin(2 * np.pi * 0.2 * t)
+    return Motion(pose, fps, body, "standing")
+
+
+def framed(motion: Motion, seed: int, **framing) -> tuple[Camera, KeypointSequence]:
+    from embodied_pose.observe.framing import Framing, frame_camera
+
+    rng = np.random.default_rng(seed)
+    camera = frame_camera(motion, rng, Framing(pitch_deg=(15.0, 30.0), roll_deg=25.0, **framing))
+    return camera, synthesize(motion, camera, seed=seed).keypoints
+
+
+def test_a_standing_person_is_honestly_uncertain_and_a_measured_camera_height_settles_it():
+    motion = standing_person()
+    stature = body_stature(motion.body)
+    covered, flagged = 0, 0
+    for seed in range(4):
+        camera, kp = framed(motion, seed, portrait=True)
+        truth = camera_attitude(camera)
+        est = estimate_camera(kp, stature, focal_px=float(camera.K[0, 0]))
+        h, pitch, _ = errors(est, camera)
+        covered += h <= 2 * est.std["camera_height"] and pitch <= 2 * est.std["pitch_deg"]
+        flagged += any("weakly determined" in w for w in est.warnings)
+        assert est.to_dict()["warnings"] == list(est.warnings)
+        # with the camera's height measured, the pitch of a person standing still is determined
+        known = estimate_camera(kp, stature, focal_px=float(camera.K[0, 0]), camera_height=truth["camera_height"])
+        h, pitch, roll = errors(known, camera)
+        assert h < 0.06 and pitch < 2.0 and roll < 3.0, (seed, h, pitch, roll)
+        assert known.cues["camera_height_from"] == "measured"
+    assert covered >= 3 and flagged >= 3, (covered, flagged)
+
+
+def test_feet_out_of_view_still_give_an_estimate_from_knees_and_hips():
+    motion = standing_person(3.0)
+    camera, kp = framed(motion, 1, portrait=True, feet_cut=True)
+    est = estimate_camera(kp, body_stature(motion.body), focal_px=float(camera.K[0, 0]))
+    assert est.cues["frames_no_feet"] > 0.5 * est.frames_used
+    h, pitch, _ = errors(est, camera)
+    assert h <= 2 * est.std["camera_height"] + 0.05 and pitch <= 2 * est.std["pitch_deg"] + 1.0
+    assert any("feet are out of view" in w for w in est.warnings)
+
+
+def test_one_lifted_foot_is_not_taken_for_the_floor():
+    """A person on one leg: the lower ankle is the floor point, not the mean of both ankles."""
+    camera = Camera.look_at([0.0, 0.0, 1.5], [4.0, 0.0, 0.9], 60.0, 1280, 720)
+    z = point_heights(1.75)
+    frames = 60
+    t = np.linspace(0.0, 1.0, frames)[:, None]
+    floor = np.concatenate([3.0 + 2.0 * t, -0.5 + 1.0 * t, 0.0 * t], axis=1)
+    kp3 = np.zeros((frames, 12, 3))
+    for m, idx in enumerate(([10, 11], [8, 9], [7], [0, 1, 2])):
+        kp3[:, idx] = (floor + [0.0, 0.0, z[m]])[:, None]
+    kp3[:, [4, 6, 3, 5]] = kp3[:, [7]] + [0.0, 0.0, 0.1]  # arms hanging
+    kp3[:, 11, 2] += 0.30  # the left ankle lifted 30 cm, its knee forward and up
+    kp3[:, 9] += [0.15, 0.0, 0.15]
+    px, _ = camera.project(kp3)
+    seq = KeypointSequence(np.concatenate([px, np.ones((frames, 12, 1))], axis=-1), "ep12", 30.0, camera.width,
+                           camera.height)
+    est = estimate_camera(seq, 1.75, focal_px=float(camera.K[0, 0]))
+    assert est.cues["frames_one_foot"] == frames
+    h, pitch, roll = errors(est, camera)
+    assert h < 0.03 and pitch < 0.3 and roll < 0.3, (h, pitch, roll)
+
+
+def test_portrait_default_focal_is_taken_on_the_long_side():
+    camera = Camera.look_at([0.0, 0.0, 1.3], [5.0, 0.0, 0.8], 60.0, 1920, 1080)
+    portrait = Camera(K=np.array([[camera.K[0, 0], 0.0, 540.0], [0.0, camera.K[0, 0], 960.0], [0.0, 0.0, 1.0]]),
+                      R=camera.R, t=camera.t, width=1080, height=1920)
+    est = estimate_camera(upright_line_keypoints(portrait), 1.75, config=None)
+    assert est.focal_source == "estimated"
+    assert est.focal_px == pytest.approx(portrait.K[0, 0], rel=0.15)  # the 60 deg prior on the 1920 px side

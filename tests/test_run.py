@@ -36,6 +36,8 @@ def test_present_keypoints_need_finite_pixels_and_confidence():
     (dict(height=-1.0), "--height"), (dict(mass=-5.0), "--mass"), (dict(fps=0.0), "--fps"),
     (dict(focal_px=-1.0), "--focal"), (dict(fov_deg=0.0), "--fov"), (dict(focal_px=900.0, fov_deg=60.0), "not both"),
     (dict(camera="cam.toml", focal_px=900.0), "auto only"), (dict(camera_name="cam_01"), "camera file"),
+    (dict(camera_height=0.0), "--camera-height must be"), (dict(camera_height=float("nan")), "--camera-height"),
+    (dict(camera="cam.toml", camera_height=1.6), "--camera-height applies to --camera auto only"),
 ])
 def test_bad_options_fail_before_anything_runs(bad, match):
     with pytest.raises(RunError, match=match):
@@ -127,3 +129,37 @@ def test_pixels_beyond_the_frame_edge_are_outside():
 
     px = np.array([[[10.0, 10.0], [-3.0, 10.0], [639.0, 359.0], [650.0, 20.0], [np.nan, np.nan]]])
     assert pixels_in_image(px, 640, 360).tolist() == [[True, False, True, False, False]]
+
+
+def test_auto_camera_notes_say_what_is_uncertain_and_what_to_pass():
+    """A person standing still: the run's notes carry the estimate's warnings; a default height is said."""
+    from embodied_pose.run import auto_camera_for
+
+    seq = _standing_keypoints()
+    _, figures, notes = auto_camera_for(seq, 1.75, focal_px=1400.0, height_given=False)
+    assert figures["height_given"] is False and figures["warnings"]
+    assert "a default: give --height" in notes[0]
+    assert any("weakly determined" in n and "--camera-height" in n for n in notes[1:])
+    _, measured, notes = auto_camera_for(seq, 1.75, focal_px=1400.0, camera_height=1.8)
+    assert measured["cues"]["camera_height_from"] == "measured"
+    assert abs(measured["camera_height"] - 1.8) < 0.15
+
+
+def _standing_keypoints() -> KeypointSequence:
+    """A still upright 'person' 3 m in front of a 1.8 m high camera pitched 20 deg down (portrait)."""
+    from embodied_pose.camera_auto import auto_camera, point_heights
+
+    camera = auto_camera(1.8, 20.0, 5.0, 1400.0, 1080, 1920)
+    z = point_heights(1.75)
+    rng = np.random.default_rng(0)
+    frames = 90
+    kp3 = np.zeros((frames, 12, 3))
+    for m, idx in enumerate(([10, 11], [8, 9], [7], [0, 1, 2])):
+        kp3[:, idx, 0] = 3.0
+        kp3[:, idx, 2] = z[m]
+    kp3[:, [1, 3, 5, 8, 10], 1] -= 0.1  # right side
+    kp3[:, [2, 4, 6, 9, 11], 1] += 0.1
+    kp3[:, [3, 4], 2] = 1.1
+    kp3[:, [5, 6], 2] = 0.85
+    px, _ = camera.project(kp3 + rng.normal(0.0, 0.005, kp3.shape))
+    return KeypointSequence(np.concatenate([px, np.ones((frames, 12, 1))], axis=-1), "ep12", 30.0, 1080, 1920)

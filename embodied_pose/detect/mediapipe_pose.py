@@ -89,6 +89,18 @@ class DetectorSettings:
         }
 
 
+def landmark_pixels(landmarks: object, window: Window) -> np.ndarray:
+    """mediapipe's normalised image landmarks of a crop -> (33, 3) pixels of the whole image + visibility
+    in [0, 1]. window: the crop (x0, y0, x1, y1)."""
+    x0, y0, x1, y1 = window
+    lm = np.array([(p.x, p.y, p.visibility) for p in landmarks.landmark], dtype=float)
+    out = np.empty((NUM_LANDMARKS, 3))
+    out[:, 0] = lm[:, 0] * (x1 - x0) + x0
+    out[:, 1] = lm[:, 1] * (y1 - y0) + y0
+    out[:, 2] = np.clip(np.nan_to_num(lm[:, 2], nan=0.0), 0.0, 1.0)
+    return out
+
+
 @contextmanager
 def native_stderr_silenced() -> Iterator[None]:
     """While the block runs, native libraries' writes to file descriptor 2 (mediapipe's TFLite and absl start-up
@@ -158,12 +170,7 @@ class BlazePose:
         self._fresh = False
         if result.pose_landmarks is None:
             return None
-        lm = np.array([(p.x, p.y, p.visibility) for p in result.pose_landmarks.landmark], dtype=float)
-        out = np.empty((NUM_LANDMARKS, 3))
-        out[:, 0] = lm[:, 0] * (x1 - x0) + x0
-        out[:, 1] = lm[:, 1] * (y1 - y0) + y0
-        out[:, 2] = np.clip(np.nan_to_num(lm[:, 2], nan=0.0), 0.0, 1.0)
-        return out
+        return landmark_pixels(result.pose_landmarks, (x0, y0, x1, y1))
 
     def reset(self) -> None:
         """Forget the followed person: a fresh graph (cheap, ~10 ms)."""

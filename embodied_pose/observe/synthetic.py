@@ -71,6 +71,36 @@ class SyntheticObservation:
     counts: dict
 
 
+@dataclass(frozen=True)
+class DefinitionOffsets:
+    """Where a detector puts its points relative to our joints (m, positive = up the body): a detector's hip
+    and shoulder points are skin landmarks, not joint centres. Each moves along its segment: hips and
+    shoulders along the trunk (mid-hip -> neck), knees along the thigh (knee -> hip), ankles along the shank
+    (ankle -> knee); both sides alike."""
+
+    hip: float = 0.0
+    shoulder: float = 0.0
+    knee: float = 0.0
+    ankle: float = 0.0
+
+
+def detector_keypoints(motion: Motion, offsets: DefinitionOffsets) -> np.ndarray:
+    """The 12 keypoints in 3D as a detector with these definitions would place them. -> (T, 12, 3)"""
+    kp = motion.keypoints().copy()
+
+    def unit(v: np.ndarray) -> np.ndarray:
+        return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
+
+    trunk = unit(kp[:, 0] - kp[:, 7])[:, None]
+    kp[:, [1, 2, 0]] += offsets.shoulder * trunk
+    kp[:, 7] += offsets.hip * trunk[:, 0]
+    joints = motion.joints()
+    hips = joints[:, [2, 1]]  # SMPL R_hip 2, L_hip 1, in ep12 side order (R knee 8, L knee 9)
+    kp[:, [8, 9]] += offsets.knee * unit(hips - kp[:, [8, 9]])
+    kp[:, [10, 11]] += offsets.ankle * unit(kp[:, [8, 9]] - kp[:, [10, 11]])
+    return kp
+
+
 class CameraPlacementError(ValueError):
     """No camera in the sampled ranges keeps the person in view."""
 
@@ -156,15 +186,16 @@ def occluded_by_scene(camera: Camera, points: np.ndarray, scene: Scene, max_step
 
 def synthesize(
     motion: Motion, camera: Camera, scene: Scene | None = None, *, seed: int = 0,
-    config: CorruptionConfig | None = None,
+    config: CorruptionConfig | None = None, offsets: DefinitionOffsets | None = None,
 ) -> SyntheticObservation:
     """Project the motion's 12 keypoints and corrupt them (see the module docstring).
 
+    offsets: a detector's keypoint definitions (`detector_keypoints`), None for our joints' own.
     -> SyntheticObservation with keypoints (T, 12, 3) in format 'ep12'
     """
     cfg = config or CorruptionConfig()
     rng = np.random.default_rng(seed)
-    kp3d = motion.keypoints()
+    kp3d = motion.keypoints() if offsets is None else detector_keypoints(motion, offsets)
     T = len(kp3d)
     clean, depth = camera.project(kp3d)
     in_view = (depth > 0) & camera.in_image(clean)
