@@ -264,8 +264,8 @@ WINDOW_S = 5.0
 ASSUMED_STATURE_SIGMA = 0.06  # an adult's stature unknown: 1.70 m +- 6 %
 
 
-def held_out_clips(library_path: Path) -> dict[str, list[dict]]:
-    """Index entries of each condition group from the library's validation and test splits."""
+def held_out_clips(library_path: Path, splits: tuple[str, ...] = ("validation", "test")) -> dict[str, list[dict]]:
+    """Index entries of each condition group from the library's validation and test splits (or others)."""
     from embodied_pose.dataset.library import MotionLibrary
 
     lib = MotionLibrary(library_path)
@@ -273,7 +273,7 @@ def held_out_clips(library_path: Path) -> dict[str, list[dict]]:
     for group, selectors in CONDITION_GROUPS.items():
         entries = []
         for source, category, name in selectors:
-            for split in ("validation", "test"):
+            for split in splits:
                 entries += [e for e in lib.clips(split, source=source, category=category) if name in e["id"]]
         out[group] = sorted(entries, key=lambda e: e["id"])
     return out
@@ -317,12 +317,14 @@ def summarise_conditions(runs: list[dict]) -> dict:
     return out
 
 
-def conditions_benchmark(library_path: Path, per_group: int, seed: int = 0, groups_only: tuple[str, ...] = ()) -> dict:
+def conditions_benchmark(library_path: Path, per_group: int, seed: int = 0, groups_only: tuple[str, ...] = (),
+                         splits: tuple[str, ...] = ("validation", "test"),
+                         cases: tuple[str, ...] = CONDITION_CASES) -> dict:
     """The conditions suite (module docstring). -> {"summary": {case: {group: figures}}, "runs": [...]}"""
     from embodied_pose.dataset.library import MotionLibrary
 
     lib = MotionLibrary(library_path)
-    groups = held_out_clips(library_path)
+    groups = held_out_clips(library_path, splits)
     if groups_only:
         groups = {g: e for g, e in groups.items() if g in groups_only}
     runs: list[dict] = []
@@ -360,12 +362,12 @@ def conditions_benchmark(library_path: Path, per_group: int, seed: int = 0, grou
                     "roll_bin": "roll 0-10" if abs(truth["roll_deg"]) < 10 else "roll 10-30",
                     "stature": stature, "offsets": asdict(offsets),
                 }
-                for case in CONDITION_CASES:
+                for case in cases:
                     runs.append({**condition, "case": case,
                                  **condition_run(kp, camera, stature, case)})
                 bar.update(1)
     summary: dict = {}
-    for case in CONDITION_CASES:
+    for case in cases:
         sel = [r for r in runs if r["case"] == case]
         table = {"all": summarise_conditions(sel)}
         for key in ("group", "image", "view", "pitch_bin", "roll_bin"):
@@ -373,8 +375,22 @@ def conditions_benchmark(library_path: Path, per_group: int, seed: int = 0, grou
                 table[f"{key.replace('_bin', '')}: {value}"] = summarise_conditions(
                     [r for r in sel if r[key] == value])
         summary[case] = table
-        print_conditions(f"conditions / {case} ({len(sel)} runs, held-out clips)", table)
-    return {"summary": summary, "runs": runs, "per_group": per_group, "detector_offsets": DETECTOR_OFFSETS}
+        print_conditions(f"conditions / {case} ({len(sel)} runs, {'+'.join(splits)} clips)", table)
+    return {"summary": summary, "runs": runs, "per_group": per_group, "detector_offsets": DETECTOR_OFFSETS,
+            "splits": list(splits), "calibration": std_calibration(runs)}
+
+
+def std_calibration(runs: list[dict], coverage: float = 0.9) -> dict:
+    """Per case, the factor by which the reported std would have to grow for the truth to lie within 2 of
+    them in `coverage` of the runs (height, pitch): what `AutoCameraConfig.std_scale` is fitted to on the
+    training split."""
+    out = {}
+    for case in dict.fromkeys(r["case"] for r in runs):
+        ok = [r for r in runs if r["case"] == case and "refused" not in r]
+        if ok:
+            out[case] = {k: float(np.percentile([abs(r[f"{k}_err"]) / (2.0 * r[f"{k}_std"]) for r in ok],
+                                                100 * coverage)) for k in ("height", "pitch")}
+    return out
 
 
 def print_conditions(title: str, table: dict[str, dict]) -> None:
@@ -402,6 +418,9 @@ def main() -> None:
                         help="also the conditions suite on this motion library's held-out clips")
     parser.add_argument("--per-group", type=int, default=12, help="sequences per motion group (conditions)")
     parser.add_argument("--groups", default="", help="conditions: only these motion groups (comma-separated)")
+    parser.add_argument("--split", choices=("held-out", "train"), default="held-out",
+                        help="conditions: the library's validation + test clips (the figures), or its training "
+                        "clips (what the std calibration is fitted on)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     figures: dict = {"config": asdict(AutoCameraConfig())}
@@ -409,7 +428,12 @@ def main() -> None:
         figures["clips"] = clips_benchmark(args.seeds, args.detector_offsets)
     if args.conditions:
         groups = tuple(g.strip() for g in args.groups.split(",") if g.strip())
-        figures["conditions"] = conditions_benchmark(args.conditions, args.per_group, groups_only=groups)
+        splits = ("validation", "test") if args.split == "held-out" else ("train",)
+        figures["conditions"] = conditions_benchmark(args.conditions, args.per_group, groups_only=groups,
+                                                     splits=splits)
+        for case, factors in figures["conditions"]["calibration"].items():
+            print(f"std factor for 90 % within 2 sigma, {case}: height {factors['height']:.2f}, "
+                  f"pitch {factors['pitch']:.2f}")
     if args.long:
         figures["long"] = long_benchmark(args.long_seeds)
     if args.json:

@@ -77,8 +77,10 @@ that family: the pitch follows. Priors:
 Uncertainty (`AutoCamera.std`): the Laplace approximation of the posterior with the body unknowns
 marginalised, the data's information divided by the residuals' integrated autocorrelation time (a person
 who holds one posture repeats the same error in every frame: N frames are worth N / tau) and by their excess
-scatter, and never below a delete-one-block jackknife over five stretches of the video (how much the answer
-depends on which part it saw). bench/bench_camera_auto.py measures how often the truth lies within 2 sigma.
+scatter, never below a delete-one-block jackknife over five stretches of the video (how much the answer
+depends on which part it saw), and then scaled by `AutoCameraConfig.std_scale`, fitted on the motion
+library's training clips so that the truth lies within 2 sigma in 90 % of them (what the model still leaves
+out). bench/bench_camera_auto.py measures that coverage on held-out clips.
 `AutoCamera.warnings` says, in one line each, when the estimate is weakly determined (1 sigma above 0.15 m
 or 3 degrees: with why, such as the person staying at one distance or the feet out of view, and what to pass)
 or the fit is poor.
@@ -157,7 +159,10 @@ class AutoCameraConfig:
     fraction of the person's size; shoulder_width_sigma: relative
     uncertainty of the shoulder width (proportions, a detector's shoulder points, `SHOULDER_HALF_WIDTH`);
     pitch_prior: (mean, sigma) deg of the camera's pitch, typical of cameras filming a person (level tripods
-    to surveillance views), or None.
+    to surveillance views), or None; std_scale: factors on the reported uncertainty of the camera height and
+    of the angles and focal, fitted on the motion library's training clips so that the truth lies within 2
+    sigma in 90 % of them (what the model above leaves out: postures, a detector's other errors); measured
+    2.36 and 1.38 with the focal given (`bench/bench_camera_auto.py --conditions LIB --split train`).
     """
 
     sigma_px: float = 2.0
@@ -172,6 +177,7 @@ class AutoCameraConfig:
     focal_prior_sigma: float = 0.25
     height_prior: tuple[float, float] | None = (1.5, 0.5)
     pitch_prior: tuple[float, float] | None = (10.0, 20.0)
+    std_scale: tuple[float, float] = (2.4, 1.4)
     gait_offsets: bool = True
     offset_sigma: float = 0.1
     min_speed: float = 0.3
@@ -959,7 +965,8 @@ def estimate_camera(
         raise AutoCameraError(
             f"camera auto: {n} usable frame(s) of {len(keypoints)}, need at least {cfg.min_frames} showing an "
             f"upright person with the neck (shoulders), mid-hip and the knees or ankles seen (confidence >= "
-            f"{MISSING_CONFIDENCE}), the arms below the shoulders; frames rejected: {why}"
+            f"{MISSING_CONFIDENCE}), the arms below the shoulders; frames rejected: {why}; for a video without "
+            f"such frames give a calibration file (--camera FILE)"
         )
     scale = float(height) / 1.75
     prob = _Problem(data=data, z=z, centre=np.array([0.5 * W, 0.5 * H]), log_f0=math.log(f0), fit_focal=fit_focal,
@@ -1016,6 +1023,8 @@ def estimate_camera(
     std = np.sqrt(np.where(var >= 0, var, np.inf))
     jack = _jackknife_std(prob, sol, cfg.jackknife_blocks, cfg.jackknife_iter)
     std[:len(jack)] = np.maximum(std[:len(jack)], jack)
+    std[0] *= cfg.std_scale[0]
+    std[1:len(jack)] *= cfg.std_scale[1]
     var_data = np.diag(_covariance(prob, sol, inflation, with_height_prior=False))
     f = prob.focal(sol.g)
     offsets = prob.offsets(sol.g)
