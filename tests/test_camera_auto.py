@@ -378,3 +378,29 @@ def test_portrait_default_focal_is_taken_on_the_long_side():
     est = estimate_camera(upright_line_keypoints(portrait), 1.75, config=None)
     assert est.focal_source == "estimated"
     assert est.focal_px == pytest.approx(portrait.K[0, 0], rel=0.15)  # the 60 deg prior on the 1920 px side
+
+
+def test_shoulder_line_option_pins_the_pitch_of_a_turned_person_who_stands_still():
+    """The optional shoulder-line cue (off by default): a person standing still, turned 50 deg from the camera,
+    2 px noise. Without the cue the pitch is weakly determined; the shoulders' apparent width (not foreshortened
+    by the pitch, unlike the body's height) and tilt pin it."""
+    from embodied_pose.camera_auto import SHOULDER_HALF_WIDTH
+
+    camera = auto_camera(1.9, 22.0, 8.0, 1400.0, 1080, 1920)
+    z = point_heights(1.75)
+    frames = 90
+    kp3 = np.zeros((frames, 12, 3))
+    for m, idx in enumerate(([10, 11], [8, 9], [7], [0])):
+        kp3[:, idx] = np.array([3.5, 0.4, z[m]])
+    kp3[:, 3:7] = kp3[:, [7]]
+    psi = math.atan2(-0.4, -3.5) + math.radians(50.0)
+    left = SHOULDER_HALF_WIDTH * 1.75 * np.array([-math.sin(psi), math.cos(psi), 0.0])
+    kp3[:, 1], kp3[:, 2] = kp3[:, 0] - left, kp3[:, 0] + left
+    rng = np.random.default_rng(3)
+    px = camera.project(kp3)[0] + rng.normal(0.0, 2.0, (frames, 12, 2))
+    seq = KeypointSequence(np.concatenate([px, np.ones((frames, 12, 1))], axis=-1), "ep12", 30.0, 1080, 1920)
+    without = estimate_camera(seq, 1.75, focal_px=1400.0)
+    with_line = estimate_camera(seq, 1.75, focal_px=1400.0, config=AutoCameraConfig(shoulder_line=True))
+    h, pitch, _ = errors(with_line, camera)
+    assert with_line.std["pitch_deg"] < 0.5 * without.std["pitch_deg"], (with_line.std, without.std)
+    assert pitch < 2 * with_line.std["pitch_deg"] and h < 2 * with_line.std["camera_height"], (h, pitch)
