@@ -570,13 +570,18 @@ def npz_fields(path: Path) -> dict:
         return {k: data[k] for k in data.files}
 
 
-def result_variant(change: Callable[[dict], object]) -> Callable[[Base], dict]:
-    """The base result npz's fields, changed by change(fields)."""
+def base_npz_variant(name: str, change: Callable[[dict], object]) -> Callable[[Base], dict]:
+    """The fields of the base npz file `name`, changed by change(fields)."""
     def make(b: Base) -> dict:
-        fields = npz_fields(b.dir / "result.npz")
+        fields = npz_fields(b.dir / name)
         change(fields)
         return fields
     return make
+
+
+def result_variant(change: Callable[[dict], object]) -> Callable[[Base], dict]:
+    """The base result npz's fields, changed by change(fields)."""
+    return base_npz_variant("result.npz", change)
 
 
 def copy_base(src: str, dst: str) -> Callable[[Path, Base], None]:
@@ -653,11 +658,7 @@ def _init_inside_bookshelf(b: Base) -> dict:
 
 
 def _motion_variant(change: Callable[[dict], object]) -> Callable[[Base], dict]:
-    def make(b: Base) -> dict:
-        fields = npz_fields(b.dir / "kp.motion.npz")
-        change(fields)
-        return fields
-    return make
+    return base_npz_variant("kp.motion.npz", change)
 
 
 def _truncate(src: str, fraction: float = 0.5) -> Callable[[Base], bytes]:

@@ -53,7 +53,13 @@ from tqdm import tqdm
 
 from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.camera import Camera
-from embodied_pose.camera_auto import AutoCameraConfig, AutoCameraError, camera_attitude, estimate_camera
+from embodied_pose.camera_auto import (
+    ASSUMED_STATURE_SIGMA,
+    AutoCameraConfig,
+    AutoCameraError,
+    camera_attitude,
+    estimate_camera,
+)
 from embodied_pose.demo import demo_clip_path
 from embodied_pose.json_output import write_json
 from embodied_pose.motion.motion import Motion
@@ -261,7 +267,6 @@ CONDITION_GROUPS: dict[str, tuple[tuple[str, str, str], ...]] = {
 DETECTOR_OFFSETS = {"hip": (-0.06, 0.0), "shoulder": (-0.02, 0.02), "knee": (-0.03, 0.01), "ankle": (-0.01, 0.04)}
 CONDITION_CASES = ("focal", "focal, height 1.70", "focal, camera height", "fov prior")
 WINDOW_S = 5.0
-ASSUMED_STATURE_SIGMA = 0.06  # an adult's stature unknown: 1.70 m +- 6 %
 
 
 def held_out_clips(library_path: Path, splits: tuple[str, ...] = ("validation", "test")) -> dict[str, list[dict]]:

@@ -105,6 +105,9 @@ from embodied_pose.json_output import json_ready
 from embodied_pose.motion.resample import gaussian_smooth
 from embodied_pose.observe.keypoint_file import KeypointSequence
 
+ASSUMED_STATURE_SIGMA = 0.06
+"""Relative uncertainty of a stature that is a default, not the person's own (adults: about 1.70 m +- 6 %)."""
+
 DEFAULT_FOV_DEG = 60.0
 """Horizontal field of view (degrees) assumed when neither a focal length nor a field of view is given."""
 
@@ -339,22 +342,13 @@ class _Observations:
     sigma: np.ndarray
     frames: np.ndarray
     support: np.ndarray
-    confidence: np.ndarray  # (N, 4) keypoint confidence (at least MISSING_CONFIDENCE)
-    size: np.ndarray  # (N,) the person's apparent size (neck to ankle height equivalent, px)
     shoulders: np.ndarray  # (N, 2) px, right shoulder minus left shoulder
     shoulder_sigma: np.ndarray  # (N,) px
     shoulders_seen: np.ndarray  # (N,) bool, both shoulders detected
 
     def subset(self, idx: np.ndarray) -> _Observations:
         return _Observations(self.obs[idx], self.valid[idx], self.sigma[idx], self.frames[idx], self.support[idx],
-                             self.confidence[idx], self.size[idx], self.shoulders[idx], self.shoulder_sigma[idx],
-                             self.shoulders_seen[idx])
-
-
-def _sigma(data: _Observations, sigma_px: float, eps: float) -> np.ndarray:
-    """Per-point noise (px): detector noise at the point's confidence and the body-model error, eps x the
-    person's apparent size. -> (N, 4)"""
-    return np.sqrt((sigma_px / data.confidence) ** 2 + (eps * data.size[:, None]) ** 2)
+                             self.shoulders[idx], self.shoulder_sigma[idx], self.shoulders_seen[idx])
 
 
 def _point(kp: np.ndarray, idx: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -436,10 +430,9 @@ def _observations(ep12: np.ndarray, z: np.ndarray, cfg: AutoCameraConfig, fps: f
         upper = neck - hip  # mid-hip -> neck
         trunk_px = np.linalg.norm(upper, axis=-1)
         size = trunk_px * (z[3] - z[0]) / (z[3] - z[2])
-        with_leg = low < 2
-        model_ratio = (z[3] - z[2]) / np.where(with_leg, z[2] - z[low], 1.0)
+        model_ratio = (z[3] - z[2]) / np.where(low < 2, z[2] - z[low], 1.0)  # low == 2 only in unused frames
         ratio = trunk_px / np.maximum(np.linalg.norm(lower, axis=-1), 1e-9) / model_ratio
-        trunk_ok = ~with_leg | (_angle_cos(lower, upper) >= math.cos(math.radians(cfg.max_bend_deg)))
+        trunk_ok = _angle_cos(lower, upper) >= math.cos(math.radians(cfg.max_bend_deg))
         # the absolute test needs the whole leg (the thigh alone is too short a lever against perspective and a
         # detector's hip point); frames whose feet are cut off get the sequence's own test below
         ratio_ok = (low != 0) | ((ratio >= cfg.ratio_range[0]) & (ratio <= cfg.ratio_range[1]))
@@ -460,7 +453,7 @@ def _observations(ep12: np.ndarray, z: np.ndarray, cfg: AutoCameraConfig, fps: f
         upright = trunk_ok & ratio_ok & leg_ok & arms_ok & head_up
         # against the sequence's own upright frames: a bend or squat seen from the front foreshortens the
         # trunk or the thigh relative to the frames where the person stands (whatever the detector's points)
-        for value, present in ((ratio, with_leg), (leg_ratio, both)):
+        for value, present in ((ratio, essential), (leg_ratio, both)):
             ref_frames = essential & ~small & upright & present
             if ref_frames.sum() >= cfg.min_frames:
                 ref = float(np.percentile(value[ref_frames], 75))
@@ -476,12 +469,12 @@ def _observations(ep12: np.ndarray, z: np.ndarray, cfg: AutoCameraConfig, fps: f
     sh_seen = np.isfinite(shoulders).all(axis=1)
     shoulders = np.where(sh_seen[:, None], shoulders, 0.0)
     c_sh = np.maximum(np.minimum(c_r, c_l)[frames], MISSING_CONFIDENCE)
-    data = _Observations(obs=np.where(v[..., None], xy[frames], 0.0), valid=v, sigma=np.zeros(v.shape),
-                         frames=frames, support=support, confidence=c, size=size[frames], shoulders=shoulders,
+    data = _Observations(obs=np.where(v[..., None], xy[frames], 0.0), valid=v,
+                         sigma=np.sqrt((cfg.sigma_px / c) ** 2 + (cfg.eps * size[frames, None]) ** 2),
+                         frames=frames, support=support, shoulders=shoulders,
                          shoulder_sigma=np.sqrt(2.0 * (cfg.sigma_px / c_sh) ** 2
                                                 + (cfg.shoulder_eps * size[frames]) ** 2),
                          shoulders_seen=sh_seen)
-    data = replace(data, sigma=_sigma(data, cfg.sigma_px, cfg.eps))
     return data, {"missing_keypoints": int((~essential).sum()), "too_small": int(small.sum()),
                   "not_upright": int(bent.sum())}
 
@@ -508,9 +501,10 @@ class _Problem:
     """The robust least-squares problem.
 
     Globals g = (h, pitch, roll[, log f], stature scale s, 4 point-height offsets e_m, 6 lean offsets
-    (x, y of mid-ankle, mid-knee, neck from the mid-hip)[, 3 gait offsets]); per frame a_t = (log X_t, Y_t).
-    Point m sits at height z_m (1 + s) + e_m. The body unknowns have Gaussian priors (`body_sigma`) and
-    are marginalised in the reported uncertainty: the fit never knows the person's proportions exactly.
+    (x, y of mid-ankle, mid-knee, neck from the mid-hip), shoulder-width scale[, 3 gait offsets]); per frame
+    a_t = (log X_t, Y_t[, facing direction psi_t with the shoulder line]). Point m sits at height
+    z_m (1 + s) + e_m. The body unknowns have Gaussian priors (the `*_sigma` fields, from `AutoCameraConfig`)
+    and are marginalised in the reported uncertainty: the fit never knows the person's proportions exactly.
     """
 
     data: _Observations
@@ -521,15 +515,15 @@ class _Problem:
     focal_prior_sigma: float
     height_prior: tuple[float, float] | None
     loss_scale: float
-    pitch_prior: tuple[float, float] | None = None  # (mean rad, sigma rad)
-    stature_sigma: float = 0.02
-    point_sigma: tuple[float, ...] = (0.015, 0.03, 0.045, 0.028)
-    lean_sigma: float = 0.05
-    direction: np.ndarray | None = None  # (N, 2) unit walking direction on the floor (0 when slow)
-    offset_sigma: float = 0.1
+    pitch_prior: tuple[float, float] | None  # (mean rad, sigma rad)
+    stature_sigma: float
+    point_sigma: tuple[float, ...]  # (4,) m
+    lean_sigma: float  # m
+    offset_sigma: float  # m
+    shoulder_half_width: float  # m, 0: the shoulder line is not used
+    shoulder_width_sigma: float  # relative
     known_camera_height: tuple[float, float] | None = None  # (m, sigma m) a measured camera height
-    shoulder_half_width: float = 0.0  # m, 0: the shoulder line is not used
-    shoulder_width_sigma: float = 0.08  # relative
+    direction: np.ndarray | None = None  # (N, 2) unit walking direction on the floor (0 when slow)
 
     @property
     def n_camera(self) -> int:
@@ -575,17 +569,21 @@ class _Problem:
         k = self.n_fixed
         return np.array([g[k], g[k + 1], 0.0, g[k + 2]])
 
-    def project(self, g: np.ndarray, a: np.ndarray, R: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Model pixels (N, 4, 2) and depths (N, 4). g (n_global,), a (N, 2); R: `camera_rotation(g[1], g[2])`
-        when already known."""
-        if R is None:
-            R = camera_rotation(g[1], g[2])
+    def camera_points(self, g: np.ndarray, a: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """The model points in camera coordinates. g (n_global,), a (N, n_frame), R: `camera_rotation(g[1],
+        g[2])`. -> (N, 4, 3)"""
         # x_cam = R (p - C) with C = (0, 0, h) and p = (X, Y, z_m) + lean_m + d_m (u, 0)
         base = np.exp(a[:, 0:1]) * R[:, 0] + a[:, 1:2] * R[:, 1]  # (N, 3)
         fixed = (self.heights(g) - g[0])[:, None] * R[:, 2] + self.lean(g) @ R[:, :2].T  # (4, 3)
-        cam = base[:, None, :] + fixed[None]  # (N, 4, 3)
+        cam = base[:, None, :] + fixed[None]
         if self.direction is not None:
             cam = cam + self.offsets(g)[None, :, None] * (self.direction @ R[:, :2].T)[:, None, :]
+        return cam
+
+    def project(self, g: np.ndarray, a: np.ndarray, R: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Model pixels (N, 4, 2) and depths (N, 4). g (n_global,), a (N, n_frame); R: `camera_rotation(g[1],
+        g[2])` when already known."""
+        cam = self.camera_points(g, a, camera_rotation(g[1], g[2]) if R is None else R)
         depth = cam[..., 2]
         px = self.focal(g) * cam[..., :2] / np.maximum(depth, 1e-3)[..., None] + self.centre
         return px, depth
@@ -597,10 +595,7 @@ class _Problem:
             R = camera_rotation(g[1], g[2])
         f = self.focal(g)
         w = self.shoulder_half_width * (1.0 + g[self.n_camera]) * (1.0 + g[self.n_fixed - 1])
-        base = np.exp(a[:, 0:1]) * R[:, 0] + a[:, 1:2] * R[:, 1]
-        neck = base + (self.heights(g)[3] - g[0]) * R[:, 2] + self.lean(g)[3] @ R[:, :2].T
-        if self.direction is not None:
-            neck = neck + self.offsets(g)[3] * (self.direction @ R[:, :2].T)
+        neck = self.camera_points(g, a, R)[:, 3]
         left = np.stack([-np.sin(a[:, 2]), np.cos(a[:, 2])], axis=1) @ R[:, :2].T * w  # (N, 3) to the left
         ends = np.stack([neck - left, neck + left], axis=1)  # right, left
         px = f * ends[..., :2] / np.maximum(ends[..., 2], 1e-3)[..., None]
@@ -925,7 +920,7 @@ def estimate_camera(
     (deg) instead; with neither, the `DEFAULT_FOV_DEG` prior on the image's long side (and the focal is
     fitted around it). camera_height: the camera's height above the floor (m) when it was measured (held
     within `config.camera_height_sigma`). stature_sigma: relative uncertainty of `height` (None:
-    `config.stature_sigma`, a height the user knows; pass about 0.06 for an assumed one).
+    `config.stature_sigma`, a height the user knows; `ASSUMED_STATURE_SIGMA` for an assumed one).
     config: every number of the method (`AutoCameraConfig`).
     -> AutoCamera in the world frame of the module docstring (camera at (0, 0, h), heading +x).
     Raises AutoCameraError for bad arguments, too few usable frames (saying how many and why the others
@@ -1031,7 +1026,6 @@ def estimate_camera(
     std_out = {"camera_height": float(std[0]), "pitch_deg": math.degrees(std[1]), "roll_deg": math.degrees(std[2]),
                "focal_px": float(std[3] * f) if fit_focal else 0.0}
     X = np.exp(sol.a[:, 0])
-    person_px = float(np.median(np.linalg.norm(data.obs[:, 3] - data.obs[:, 2], axis=-1)))
     cues = {
         "frames_both_feet": int(np.sum(data.support == 0)), "frames_one_foot": int(np.sum(data.support == 1)),
         "frames_no_feet": int(np.sum(data.support == 2)),
@@ -1040,12 +1034,13 @@ def estimate_camera(
         "camera_height_from": ("measured" if camera_height is not None else "data"
                                if math.sqrt(max(var_data[0], 0.0)) < 2.0 * std[0] else "prior"),
     }
-    warnings = _warnings(std_out, cues, cfg, residual_px=float(np.sqrt(np.mean(err[data.valid] ** 2))),
-                         trunk_px=person_px, focal_source="estimated" if fit_focal else source)
+    residual_px = float(np.sqrt(np.mean(err[data.valid] ** 2)))
+    warnings = _warnings(std_out, cues, cfg, residual_px=residual_px,
+                         focal_source="estimated" if fit_focal else source)
     return AutoCamera(
         camera=auto_camera(h, math.degrees(pitch), math.degrees(roll), f, W, H), camera_height=h,
         pitch_deg=math.degrees(pitch), roll_deg=math.degrees(roll), focal_px=f, frames_used=n,
-        residual_px=float(np.sqrt(np.mean(err[data.valid] ** 2))),
+        residual_px=residual_px,
         focal_source="estimated" if fit_focal else source,
         std=std_out,
         rejected=rejected,
@@ -1055,7 +1050,7 @@ def estimate_camera(
     )
 
 
-def _warnings(std: dict, cues: dict, cfg: AutoCameraConfig, *, residual_px: float, trunk_px: float,
+def _warnings(std: dict, cues: dict, cfg: AutoCameraConfig, *, residual_px: float,
               focal_source: str) -> list[str]:
     """One line for each reason not to trust the estimate (empty when none)."""
     out = []

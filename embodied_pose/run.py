@@ -40,8 +40,6 @@ if TYPE_CHECKING:
 
 # Fewer frames than this and a run has nothing to estimate.
 MIN_FRAMES = 2
-# The stature's relative uncertainty when the user gave no --height (adults: about 1.70 m +- 6 %).
-ASSUMED_STATURE_SIGMA = 0.06
 
 
 class RunError(ValueError):
@@ -179,8 +177,9 @@ def auto_camera_for(seq: KeypointSequence, height: float, *, focal_px: float | N
                     height_given: bool = True) -> tuple[Camera, dict, list[str]]:
     """`--camera auto`: the camera estimated from the detected person (an upright adult of `height` m on a
     flat floor). seq: the detections; height_given: False when `height` is a default (then uncertain by
-    `ASSUMED_STATURE_SIGMA`). -> (camera, figures for JSON, notes: the estimate and each of its warnings)"""
-    from embodied_pose.camera_auto import estimate_camera
+    `camera_auto.ASSUMED_STATURE_SIGMA`). -> (camera, figures for JSON, notes: the estimate and each of its
+    warnings)"""
+    from embodied_pose.camera_auto import ASSUMED_STATURE_SIGMA, estimate_camera
 
     auto = estimate_camera(seq, height, focal_px=focal_px, fov_deg=fov_deg, camera_height=camera_height,
                            stature_sigma=None if height_given else ASSUMED_STATURE_SIGMA)

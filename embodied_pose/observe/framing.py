@@ -18,15 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from embodied_pose.body.kinematics import keypoints_from_joints
 from embodied_pose.body.rotations import elementary_rotation
 from embodied_pose.camera import Camera
+from embodied_pose.camera_auto import camera_rotation
 from embodied_pose.motion.motion import Motion
 
 #: ep12 indices used to judge the framing
 _UPPER = (0, 1, 2, 7)  # neck, shoulders, mid-hip: in view in every framing
 _ANKLES = (10, 11)
-#: world -> camera rotation of a level camera looking along +x (camera x = world -y, y = -z, z = +x)
-_R_LEVEL = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
 class FramingError(ValueError):
@@ -70,9 +70,8 @@ class Framing:
 def attitude_rotation(pitch: float, roll: float, heading: float) -> np.ndarray:
     """World -> camera rotation of a camera whose optical axis has the floor azimuth `heading` (from +x towards
     +y), pitched down by `pitch` and rolled by `roll` (clockwise about the optical axis seen from behind the
-    camera). All radians. -> (3, 3)"""
-    level = elementary_rotation("z", -roll) @ elementary_rotation("x", pitch) @ _R_LEVEL
-    return level @ elementary_rotation("z", -heading)
+    camera). All radians. -> (3, 3): `camera_rotation` (heading +x) after turning the world by -heading."""
+    return camera_rotation(pitch, roll) @ elementary_rotation("z", -heading)
 
 
 def framed_camera(aim: np.ndarray, distance: float, pitch: float, roll: float, heading: float, focal_px: float,
@@ -109,9 +108,9 @@ def frame_camera(motion: Motion, rng: np.random.Generator, framing: Framing | No
     """
     f = framing or Framing()
     width, height = f.image_size
-    kp = motion.keypoints()
-    kp = kp[:: max(1, len(kp) // 90)]
-    pelvis = motion.joints()[:, 0]
+    joints = motion.joints()
+    kp = keypoints_from_joints(joints[:: max(1, len(joints) // 90)])
+    pelvis = joints[:, 0]
     centre = 0.5 * (pelvis.min(axis=0) + pelvis.max(axis=0))
     stature = motion.body.height
     distances = np.geomspace(0.5, 30.0, 80)

@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from embodied_pose.body.keypoints import NUM_KEYPOINTS
+from embodied_pose.body.kinematics import keypoints_from_joints
 from embodied_pose.camera import Camera
 from embodied_pose.motion.motion import Motion
 from embodied_pose.observe.keypoint_file import KeypointSequence
@@ -86,7 +87,8 @@ class DefinitionOffsets:
 
 def detector_keypoints(motion: Motion, offsets: DefinitionOffsets) -> np.ndarray:
     """The 12 keypoints in 3D as a detector with these definitions would place them. -> (T, 12, 3)"""
-    kp = motion.keypoints().copy()
+    joints = motion.joints()
+    kp = keypoints_from_joints(joints)
 
     def unit(v: np.ndarray) -> np.ndarray:
         return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
@@ -94,7 +96,6 @@ def detector_keypoints(motion: Motion, offsets: DefinitionOffsets) -> np.ndarray
     trunk = unit(kp[:, 0] - kp[:, 7])[:, None]
     kp[:, [1, 2, 0]] += offsets.shoulder * trunk
     kp[:, 7] += offsets.hip * trunk[:, 0]
-    joints = motion.joints()
     hips = joints[:, [2, 1]]  # SMPL R_hip 2, L_hip 1, in ep12 side order (R knee 8, L knee 9)
     kp[:, [8, 9]] += offsets.knee * unit(hips - kp[:, [8, 9]])
     kp[:, [10, 11]] += offsets.ankle * unit(kp[:, [8, 9]] - kp[:, [10, 11]])
