@@ -1,9 +1,11 @@
 """Time the learned networks at run time (numpy, one core): the kinematic policy (features + network +
-composition) and the root-orientation TCN (camera normalisation + network), per frame.
+composition), the root-orientation TCN (camera normalisation + network) and what the learned controller adds to
+the model-based one (its observation of the simulation, the network, the correction), per frame.
 
 Usage::
 
-    OPENBLAS_NUM_THREADS=1 python bench/bench_inference.py [--policy learned|PATH] [--orientation learned|PATH]
+    OPENBLAS_NUM_THREADS=1 python bench/bench_inference.py [--policy learned|PATH] [--orientation learned|PATH] \
+        [--controller learned|PATH]
 """
 
 from __future__ import annotations
@@ -16,9 +18,13 @@ import numpy as np
 
 from embodied_pose.body.skeleton import Body, neutral_pose
 from embodied_pose.camera import Camera
+from embodied_pose.control.learned import correction_of, make_controller, policy_mean
+from embodied_pose.control.observation import body_features, controller_observation
+from embodied_pose.control.simulation import Simulation
 from embodied_pose.json_output import write_json
 from embodied_pose.orientation_tcn import make_orientation_cue
 from embodied_pose.policy.learned import make_kinematic_policy
+from embodied_pose.scene import builtin_scene
 
 
 def per_frame_ms(fn, frames: int) -> float:
@@ -36,6 +42,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--policy", default="learned")
     parser.add_argument("--orientation", default="learned")
+    parser.add_argument("--controller", default="learned")
     parser.add_argument("--frames", type=int, default=1000)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
@@ -54,8 +61,19 @@ def main() -> None:
         "tcn_ms": per_frame_ms(lambda i: (cue.observe(keypoints), cue.cue(state[3:6])), args.frames),
     }
     figures["total_ms"] = figures["policy_ms"] + figures["tcn_ms"]
+    weights = make_controller(args.controller).weights
+    sim = Simulation(body, builtin_scene("empty"))
+    sim.reset(state)
+    qpos = sim.qpos
+    body_part = body_features(body)
+
+    def learned_part(i: int) -> None:
+        observation = controller_observation(sim, qpos, qpos, body_part)
+        correction_of(policy_mean(weights, observation), weights.scale, sim.weight, body.height)
+
+    figures["controller_ms"] = per_frame_ms(learned_part, args.frames)
     print(f"per frame, one core: policy {figures['policy_ms']:.3f} ms, TCN {figures['tcn_ms']:.3f} ms, "
-          f"together {figures['total_ms']:.3f} ms")
+          f"together {figures['total_ms']:.3f} ms; the learned controller adds {figures['controller_ms']:.3f} ms")
     if args.json:
         write_json(args.json, figures)
 

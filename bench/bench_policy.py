@@ -7,9 +7,11 @@ what a user has: the person's height alone (anthropometric proportions, not the 
 the camera, the room, and init auto (the first frames fitted) unless ``--init truth``.
 
 Rows: ``learned`` (the learned policy with physics), ``model-based`` (target = q_t + phi_t with physics),
-``kinematic`` (the model-based policy without physics: the kinematic-only baseline), and with
-``--learned-kinematic`` the learned policy without physics. Metrics (`metrics.evaluate`) are means over
-episodes weighted by frames (SR: the mean over episodes), FPS the mean over episodes.
+``kinematic`` (the model-based policy without physics: the kinematic-only baseline), with
+``--learned-kinematic`` the learned policy without physics, and with ``--controller C`` both policies driven by
+the humanoid controller C (the learned one) in place of the model-based controller. Metrics
+(`metrics.evaluate`) are means over episodes weighted by frames (SR: the mean over episodes), FPS the mean over
+episodes.
 
 Usage::
 
@@ -45,8 +47,9 @@ PER_FRAME = ("A-MPJPE", "MPJPE", "PA-MPJPE", "accel", "accel_err", "foot_skate_m
 
 
 def methods(policy: str, learned_kinematic: bool, orientation: str | None,
-            warmup: float | None = None) -> dict[str, EstimatorConfig]:
-    """Row name -> estimator config (warmup: the physics warm-up seconds of every row, None: the default)."""
+            warmup: float | None = None, controller: str | None = None) -> dict[str, EstimatorConfig]:
+    """Row name -> estimator config (warmup: the physics warm-up seconds of every row, None: the default;
+    controller: also the rows 'model-based + controller' and 'learned + controller' with this humanoid controller)."""
     base = EstimatorConfig() if warmup is None else replace(EstimatorConfig(), physics_warmup_s=warmup)
     rows = {"learned": replace(base, kinematic_policy=policy), "model-based": base,
             "kinematic": replace(base, physics=False)}
@@ -55,6 +58,9 @@ def methods(policy: str, learned_kinematic: bool, orientation: str | None,
     if orientation:
         rows[f"model-based ({orientation})"] = replace(base, root_orientation=orientation)
         rows[f"learned ({orientation})"] = replace(base, kinematic_policy=policy, root_orientation=orientation)
+    if controller:
+        rows["model-based + controller"] = replace(base, humanoid_controller=controller)
+        rows["learned + controller"] = replace(base, kinematic_policy=policy, humanoid_controller=controller)
     return rows
 
 
@@ -118,6 +124,8 @@ def main() -> None:
     parser.add_argument("--learned-kinematic", action="store_true")
     parser.add_argument("--orientation", default=None, help="also rows with this root-orientation cue in place of "
                         "the default ('travel', 'learned' or a TCN weights .npz), named 'model-based (CUE)' etc.")
+    parser.add_argument("--controller", default=None, help="also rows with this humanoid controller ('learned' or a "
+                        "weights .npz): 'model-based + controller', 'learned + controller'")
     parser.add_argument("--methods", default=None, help="comma-separated rows to run (default: all)")
     parser.add_argument("--warmup", type=float, default=None,
                         help="seconds run kinematically after the start (EstimatorConfig.physics_warmup_s)")
@@ -131,7 +139,7 @@ def main() -> None:
     config = replace(EpisodeConfig(), frames=args.frames)
     episodes = list(generate_episodes(clips, args.count, args.seed, config, library.bodies("train"),
                                       weights=clip_weights(entries, "category")))
-    rows = methods(args.policy, args.learned_kinematic, args.orientation, args.warmup)
+    rows = methods(args.policy, args.learned_kinematic, args.orientation, args.warmup, args.controller)
     if args.methods:
         rows = {k: v for k, v in rows.items() if k in args.methods.split(",")}
     t0 = time.perf_counter()

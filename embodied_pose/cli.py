@@ -244,6 +244,8 @@ def _load_init_pose(path: str) -> np.ndarray:
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
               help="Kinematic policy: 'model-based', 'learned' (the shipped network) or a weights .npz file.")
+@click.option("--controller", "humanoid_controller", default="model-based", show_default=True,
+              help="Humanoid controller: 'model-based', 'learned' (the shipped PPO correction) or a weights .npz.")
 @click.option("--orientation", "root_orientation", default="learned", show_default=True,
               help="Root-orientation cue of the MPG: 'travel' (direction of travel), 'learned' (the shipped TCN) "
                    "or a TCN weights .npz file.")
@@ -251,13 +253,14 @@ def _load_init_pose(path: str) -> np.ndarray:
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the run summary as JSON.")
 @_CAMERA_NAME
 def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, mass: float | None,
-             body_path: str | None, init: str, physics: bool, kinematic_policy: str, root_orientation: str, out: str,
-             json_out: str | None, camera_name: str | None) -> None:
+             body_path: str | None, init: str, physics: bool, kinematic_policy: str, humanoid_controller: str,
+             root_orientation: str, out: str, json_out: str | None, camera_name: str | None) -> None:
     """Estimate the global 3D motion from 2D keypoints, a camera and a scene (causal, frame by frame)."""
     from tqdm import tqdm
 
     from embodied_pose.body import Body
     from embodied_pose.camera import load_camera
+    from embodied_pose.control.learned import check_controller_name
     from embodied_pose.estimator import EstimateInterrupted, EstimatorConfig, estimate_sequence
     from embodied_pose.input_checks import fit_warnings, keypoint_warnings, start_pose_penetration
     from embodied_pose.observe.keypoint_file import load_keypoints
@@ -275,6 +278,7 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
     seq = load_keypoints(keypoints_path)
     camera = load_camera(camera_path, camera_name)
     check_policy_name(kinematic_policy)  # a bad weights file fails before any work
+    check_controller_name(humanoid_controller)
     check_orientation_name(root_orientation)
     if (seq.width, seq.height) != (camera.width, camera.height):
         click.echo(f"warning: keypoints are for {seq.width}x{seq.height} images, the camera is "
@@ -296,7 +300,8 @@ def estimate(keypoints_path: str, camera_path: str, scene: str, height: float, m
         if inside is not None:
             warnings.append(f"{init}: the start pose is {inside}")
             click.echo(f"warning: {warnings[-1]}")
-    config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy, root_orientation=root_orientation)
+    config = EstimatorConfig(physics=physics, kinematic_policy=kinematic_policy,
+                             humanoid_controller=humanoid_controller, root_orientation=root_orientation)
     try:
         with tqdm(total=len(kp), unit="frame", desc="estimate") as bar:
             result = estimate_sequence(kp, camera, the_scene, body, fps=seq.fps,
@@ -368,6 +373,8 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
               help="--no-physics runs the kinematic-only baseline.")
 @click.option("--policy", "kinematic_policy", default="model-based", show_default=True,
               help="Kinematic policy: 'model-based', 'learned' or a weights .npz file.")
+@click.option("--controller", "humanoid_controller", default="model-based", show_default=True,
+              help="Humanoid controller: 'model-based', 'learned' (the shipped PPO correction) or a weights .npz.")
 @click.option("--orientation", "root_orientation", default="learned", show_default=True,
               help="Root-orientation cue: 'travel', 'learned' (the shipped TCN) or a TCN weights .npz file.")
 @click.option("--renders/--no-renders", default=True, show_default=True, help="Write overlay.mp4 and scene.mp4.")
@@ -382,7 +389,7 @@ def _parse_point(value: str | None) -> tuple[float, float] | None:
 def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: str, height: float | None,
         mass: float | None, person: str | None,
         fps: float | None, focal_px: float | None, fov_deg: float | None, camera_height: float | None, physics: bool,
-        kinematic_policy: str,
+        kinematic_policy: str, humanoid_controller: str,
         root_orientation: str, renders: bool, exports: str, out_dir: str, workers: int | None,
         ray_address: str | None, json_out: str | None) -> None:
     """From a video file or image folder to a 3D result in the room: detections, camera, estimate, renders,
@@ -395,7 +402,8 @@ def run(videos: tuple[str, ...], camera: str, camera_name: str | None, scene: st
                          height=1.75 if height is None else height, height_given=height is not None, mass=mass,
                          person=_parse_point(person), fps=fps, focal_px=focal_px, fov_deg=fov_deg,
                          camera_height=camera_height, physics=physics,
-                         kinematic_policy=kinematic_policy, root_orientation=root_orientation, renders=renders,
+                         kinematic_policy=kinematic_policy, humanoid_controller=humanoid_controller,
+                         root_orientation=root_orientation, renders=renders,
                          exports=formats)
     batch = batch_inputs(videos)
     if batch is not None:
@@ -742,6 +750,96 @@ def train_tcn_cmd(episodes_dir: str, validation_dir: str, out_dir: str, epochs: 
     click.echo(f"{row.get('epoch', -1) + 1} epochs in {out_dir}: tcn.npz, validation heading error median "
                f"{row.get('val_heading_median_deg', float('nan')):.1f} deg")
     _write_json(json_out, row)
+
+
+@train.command(name="controller")
+@click.option("--library", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Motion library folder (`dataset build`); reference clips come from its train split.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Run folder: log.csv, tb/, checkpoint.zip, controller.npz.")
+@click.option("--steps", "total_steps", type=click.IntRange(min=1), default=2_000_000, show_default=True,
+              help="Environment steps (video frames) in all (a resumed run goes on to this number).")
+@click.option("--envs", "n_envs", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Environments, each in its own worker process (or Ray actor).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--checkpoint-every", "checkpoint_every_s", type=click.FloatRange(min=1.0), default=300.0,
+              show_default=True, help="Seconds between checkpoints.")
+@click.option("--resume", is_flag=True, help="Continue the run in --out from its checkpoint.zip.")
+@click.option("--targets", "targets_dir", type=click.Path(exists=True, file_okay=False),
+              help="Second stage: follow the estimator's targets of this target set (`train targets`) instead of "
+                   "the library's clips.")
+@click.option("--start-from", "start_from", type=click.Path(exists=True, file_okay=False),
+              help="Start from the policy of another run folder (e.g. the first stage's) instead of from scratch.")
+@click.option("--ray-address", help="Run the environments as Ray actors on a cluster: 'auto' or HOST:PORT "
+                                    "(the [scale] extra).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the last rollout's figures as JSON.")
+def train_controller_cmd(library: str, out_dir: str, total_steps: int, n_envs: int, seed: int,
+                         checkpoint_every_s: float, resume: bool, targets_dir: str | None, start_from: str | None,
+                         ray_address: str | None, json_out: str | None) -> None:
+    """PPO training of the learned humanoid controller (a correction of the model-based one) by imitation."""
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError:
+        raise click.ClickException("training needs PyTorch and Stable-Baselines3: pip install 'embodied-pose[train]'"
+                                   ) from None
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from embodied_pose.dataset.library import LibraryError
+    from embodied_pose.train.controller_trainer import TrainControllerConfig, train_controller
+
+    config = replace(TrainControllerConfig(), total_steps=total_steps, n_envs=n_envs, seed=seed,
+                     checkpoint_every_s=checkpoint_every_s)
+    try:
+        with tqdm(total=total_steps, unit="step", desc="train controller", dynamic_ncols=True) as bar:
+            summary = train_controller(library, out_dir, config, resume=resume, ray_address=ray_address,
+                                       targets=targets_dir, start_from=start_from, progress=bar)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except (FileNotFoundError, LibraryError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    last = summary["last"]
+    click.echo(f"{summary['steps']} steps in {out_dir}: controller.npz (success {last.get('success', 'nan')}, "
+               f"joint error {last.get('joint_error_mm', 'nan')} mm, "
+               f"residual force {last.get('residual_force', 'nan')})")
+    _write_json(json_out, summary)
+
+
+@train.command(name="targets")
+@click.option("--library", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Motion library folder; episodes come from its train split.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Target-set folder: index.json and one npz per clip.")
+@click.option("--count", type=click.IntRange(min=1), default=64, show_default=True, help="Episodes to estimate.")
+@click.option("--frames", type=click.IntRange(min=10), default=150, show_default=True, help="Frames per episode.")
+@click.option("--seed", type=click.IntRange(min=0), default=7000, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), help="Parallel episodes (default: cores or the cluster's CPUs).")
+@click.option("--ray-address", help="Run the episodes on a Ray cluster: 'auto' or HOST:PORT (the [scale] extra).")
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the set's summary as JSON.")
+def train_targets_cmd(library: str, out_dir: str, count: int, frames: int, seed: int, workers: int | None,
+                      ray_address: str | None, json_out: str | None) -> None:
+    """The estimator's targets on synthetic train episodes: the reference of the controller's second stage."""
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from embodied_pose.dataset.library import MotionLibrary
+    from embodied_pose.train.estimator_targets import TargetSetConfig, make_target_set
+
+    base = TargetSetConfig()
+    config = replace(base, count=count, seed=seed, episodes=replace(base.episodes, frames=frames))
+    with tqdm(total=count, unit="episode", desc="estimator targets") as bar:
+        index = make_target_set(MotionLibrary(library), out_dir, config,
+                                executor=_executor_config(workers, ray_address), progress=bar)
+    for skipped in index["skipped"]:
+        click.echo(f"episode {skipped['episode']} skipped: {skipped['reason']}")
+    frames_kept = sum(c["frames"] for c in index["clips"])
+    click.echo(f"{len(index['clips'])} target clips ({frames_kept} of {index['frames_estimated']} frames, "
+               f"{index['estimator_failures']} balance failures of the model-based controller in them) in {out_dir}")
+    _write_json(json_out, {k: v for k, v in index.items() if k != "clips"} | {"clips": len(index["clips"]),
+                                                                             "frames": frames_kept})
 
 
 @main.command()

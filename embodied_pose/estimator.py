@@ -31,7 +31,8 @@ from embodied_pose.body.rotations import axis_angle_to_matrix, heading_angle
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera
 from embodied_pose.contact_cue import ANKLE_KEYPOINTS, ContactCue, ContactCueConfig
-from embodied_pose.control.controller import ControllerConfig, ModelBasedController
+from embodied_pose.control.controller import ControllerConfig
+from embodied_pose.control.learned import make_controller
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.heading_cue import HeadingCueConfig, TravelHeadingCue
 from embodied_pose.humanoid.qpos import pose_to_qpos, poses_to_qvel
@@ -91,6 +92,9 @@ class EstimatorConfig:
     # embodied_pose/data/policy) or a weights file (embodied_pose.policy.learned)
     kinematic_policy: str = "model-based"
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # the humanoid controller: "model-based" (`ModelBasedController` with `controller`), "learned" (the shipped
+    # PPO correction of it, embodied_pose/data/controller) or a weights file (embodied_pose.control.learned)
+    humanoid_controller: str = "model-based"
     init: InitConfig = field(default_factory=InitConfig)
     heading_cue: HeadingCueConfig = field(default_factory=HeadingCueConfig)
     # the MPG's root-orientation cue: "learned" (the shipped orientation TCN, embodied_pose.orientation_tcn), a
@@ -214,7 +218,7 @@ class Estimator:
         self.root_filter = RootKalmanFilter(self.fps, cfg.root_filter) if cfg.root_filter.enabled else None
         self.foot_lock = FootLock(body, self.support, cfg.foot_lock, camera) if cfg.foot_lock.enabled else None
         self.sim = Simulation(body, scene, fps=self.fps, physics_hz=cfg.physics_hz) if cfg.physics else None
-        self.controller = ModelBasedController(cfg.controller) if cfg.physics else None
+        self.controller = make_controller(cfg.humanoid_controller, cfg.controller) if cfg.physics else None
         self._state: np.ndarray | None = None
         self._previous_target: np.ndarray | None = None
 

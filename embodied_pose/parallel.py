@@ -131,6 +131,24 @@ def _check_cluster_answers(address: str, timeout: float = 5.0) -> str | None:
     return resolved
 
 
+def connect_ray(address: str) -> tuple[Any, bool, str | None]:
+    """Join the Ray cluster at `address` ('auto' or HOST:PORT) unless this process is connected already; one-line
+    ValueError without Ray or without a cluster there. -> (the ray module, whether this call connected (the
+    caller then disconnects), the HOST:PORT probed or None)"""
+    if _is_loopback(address):
+        # Ray otherwise resolves 127.0.0.1 to the machine's outward interface; read at Ray's import
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--ray-address needs Ray: pip install 'embodied-pose[scale]'") from None
+    if ray.is_initialized():
+        return ray, False, None
+    head = _check_cluster_answers(address)
+    ray.init(address=address, log_to_driver=False, runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)})
+    return ray, True, head
+
+
 # the shared object of a local worker process (set once by the pool's initializer; one per process)
 _WORKER_SHARED: dict[str, Any] = {}
 
@@ -200,21 +218,7 @@ class ParallelExecutor:
 
     def __enter__(self) -> ParallelExecutor:
         if self.config.backend == "ray":
-            if _is_loopback(self.config.ray_address or ""):
-                # Ray otherwise resolves 127.0.0.1 to the machine's outward interface; read at Ray's import
-                os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-            try:
-                import ray
-            except ImportError:
-                raise ValueError(
-                    "--ray-address needs Ray: pip install 'embodied-pose[scale]'"
-                ) from None
-            if not ray.is_initialized():
-                self._head = _check_cluster_answers(self.config.ray_address or "")
-                ray.init(address=self.config.ray_address, log_to_driver=False,
-                         runtime_env={"env_vars": dict(SINGLE_THREAD_ENV)})
-                self._owns_ray = True
-            self._ray = ray
+            self._ray, self._owns_ray, self._head = connect_ray(self.config.ray_address or "")
         return self
 
     def __exit__(self, *exc: object) -> None:

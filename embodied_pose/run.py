@@ -26,6 +26,7 @@ from embodied_pose.atomic_io import interrupts_deferred
 from embodied_pose.body.keypoints import keypoints_present
 from embodied_pose.body.skeleton import Body
 from embodied_pose.camera import Camera, CameraError, load_camera, pixels_in_image, save_camera
+from embodied_pose.control.learned import check_controller_name
 from embodied_pose.estimator import EstimatorConfig, estimate_sequence
 from embodied_pose.initialisation import InitConfig
 from embodied_pose.json_output import write_json
@@ -53,8 +54,8 @@ class RunOptions:
     height_given: whether the user gave the height (the auto camera treats a default one as uncertain);
     focal_px / fov_deg: intrinsics for the auto camera; camera_height: its measured height (m); person:
     (x, y) pixel near the person to follow; fps: override the video's frame rate; kinematic_policy /
-    root_orientation: as `EstimatorConfig`'s; renders: write overlay.mp4 and scene.mp4; exports: formats of
-    `embodied_pose.export` to write beside the result. Checked on creation."""
+    humanoid_controller / root_orientation: as `EstimatorConfig`'s; renders: write overlay.mp4 and scene.mp4;
+    exports: formats of `embodied_pose.export` to write beside the result. Checked on creation."""
 
     camera: str = "auto"
     camera_name: str | None = None
@@ -69,6 +70,7 @@ class RunOptions:
     camera_height: float | None = None
     physics: bool = True
     kinematic_policy: str = "model-based"
+    humanoid_controller: str = "model-based"
     root_orientation: str = "learned"
     renders: bool = True
     plots: bool = True
@@ -82,6 +84,7 @@ class RunOptions:
         if unknown:
             raise RunError(f"--export {','.join(unknown)}: unknown format; choose from {', '.join(EXPORT_FORMATS)}")
         check_policy_name(self.kinematic_policy)  # a bad weights file fails before the detector runs
+        check_controller_name(self.humanoid_controller)
         check_orientation_name(self.root_orientation)
         if not 1.0 <= self.height <= 2.5:
             raise RunError(f"--height must be between 1.0 and 2.5 m, got {self.height}")
@@ -306,6 +309,7 @@ def _run_video(video: Path, out: Path, opts: RunOptions, echo: Callable[[str], N
     try:
         with _bar(opts.progress, len(kp), "estimate") as bar:
             config = EstimatorConfig(physics=opts.physics, kinematic_policy=opts.kinematic_policy,
+                                     humanoid_controller=opts.humanoid_controller,
                                      root_orientation=opts.root_orientation)
             result = estimate_sequence(kp, camera, scene, body, fps=seq.fps, config=config, init="auto",
                                        progress=bar.update, keypoint_format=seq.format)

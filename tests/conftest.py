@@ -74,3 +74,23 @@ def gltf_validator():
     from tools import node_with_gltf_validator
 
     return node_with_gltf_validator()
+
+
+@pytest.fixture(scope="session")
+def walk_library(tmp_path_factory):
+    """A motion library of four copies of the shipped CMU walk (people 'anna' ... 'dan'), built once."""
+    import shutil
+
+    from embodied_pose.dataset.library import MotionLibrary, build_library
+    from embodied_pose.parallel import ExecutorConfig
+
+    walk = Path(embodied_pose.__file__).parent / "data" / "mocap" / "cmu_02_01_walk.bvh"
+    root = tmp_path_factory.mktemp("mocap")
+    (root / "mine").mkdir()
+    for name in ("anna_walk.bvh", "ben_walk.bvh", "cleo_walk.bvh", "dan_walk.bvh"):
+        shutil.copy(walk, root / "mine" / name)
+    lib = tmp_path_factory.mktemp("lib")
+    build_library([root / "mine"], lib, executor=ExecutorConfig(workers=1), progress=False)
+    library = MotionLibrary(lib)
+    assert library.clips("train")
+    return library

@@ -132,7 +132,7 @@ def test_estimate_command_writes_a_result(walk_npz, tmp_path):
     bad = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera", str(kp_path), "--out", str(out)])
     assert bad.exit_code != 0 and "Traceback" not in bad.output
     np.savez(tmp_path / "not_a_policy.npz", format=np.array("something"))
-    for option in ("--policy", "--orientation"):
+    for option in ("--policy", "--controller", "--orientation"):
         wrong = runner.invoke(main, ["estimate", "--keypoints", str(kp_path), "--camera",
                                      str(tmp_path / "kp.camera.json"), option, str(tmp_path / "not_a_policy.npz"),
                                      "--out", str(tmp_path / "x.npz")])

@@ -163,3 +163,10 @@ def _standing_keypoints() -> KeypointSequence:
     kp3[:, [5, 6], 2] = 0.85
     px, _ = camera.project(kp3 + rng.normal(0.0, 0.005, kp3.shape))
     return KeypointSequence(np.concatenate([px, np.ones((frames, 12, 1))], axis=-1), "ep12", 30.0, 1080, 1920)
+
+
+def test_a_bad_controller_fails_before_anything_runs(tmp_path):
+    from embodied_pose.control.learned import ControllerWeightsError
+
+    with pytest.raises(ControllerWeightsError, match="missing.npz: no such controller weights file"):
+        RunOptions(humanoid_controller=str(tmp_path / "missing.npz"))

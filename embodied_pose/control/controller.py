@@ -88,6 +88,20 @@ class ControlInfo:
     supported: bool = False
 
 
+@dataclass(frozen=True, eq=False)
+class ControlCorrection:
+    """A learned controller's correction of `ModelBasedController` for one frame (zero: no change).
+
+    hinge_offset: (23, 3) rad added to every substep's hinge targets (axis order, as
+    `HumanoidIndices.hinge_qpos`), not to the target velocity; force: (3,) N (world) and torque: (3,) N m
+    (pelvis body frame) added to the residual wrench before its bounds clip it.
+    """
+
+    hinge_offset: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+
 @runtime_checkable
 class Controller(Protocol):
     """Advances a simulation by one video frame towards a target pose."""
@@ -437,10 +451,13 @@ class ModelBasedController:
         return w / total if total > 0 else prior
 
     # ------------------------------------------------------------------ one frame
-    def act(self, sim: Simulation, target: np.ndarray, body: Body) -> ControlInfo:
+    def act(self, sim: Simulation, target: np.ndarray, body: Body,
+            correction: ControlCorrection | None = None, target_qpos: np.ndarray | None = None) -> ControlInfo:
         """Advance `sim` by one frame (``sim.substeps`` physics steps) towards target (75,).
 
-        body: the body `sim` was built for (gains are derived from it once and cached).
+        body: the body `sim` was built for (gains are derived from it once and cached); correction: a
+        learned controller's offsets of the hinge targets and the residual wrench (None: none); target_qpos:
+        the target's `pose_to_qpos` (nq,) when the caller has it already.
         -> ControlInfo; raises `SimulationError` if the state blew up during the frame.
         """
         target = check_pose(target, "target")
@@ -449,9 +466,14 @@ class ModelBasedController:
         s = self._prepare(sim, body)
         c = self.config
         model, data, idx = sim.model, sim.data, sim.indices
-        target_qpos = pose_to_qpos(target, idx)
+        if target_qpos is None:
+            target_qpos = pose_to_qpos(target, idx)
         tv = self._frame_targets(sim, s, target_qpos)
         supported = self._support_jacobian(sim, s, target_qpos)
+        extra_force = extra_torque = None
+        if correction is not None:
+            s.targets[:, idx.hinge_qpos] += correction.hinge_offset
+            extra_force, extra_torque = correction.force, correction.torque
 
         d = idx.root_dof
         pelvis_mat = sim.data.xmat[int(idx.body_ids[0])]  # (9,) view, updated by every substep
@@ -500,6 +522,9 @@ class ModelBasedController:
                 extra[:] = 0.0
             if compensate:
                 extra += data.qfrc_bias  # gravity and Coriolis of every hinge's subtree (root part overwritten)
+            if extra_force is not None:  # the learned correction acts on the residual itself
+                force += extra_force
+                torque += extra_torque
             fn = _clip_norm(force, max_force)
             tn = _clip_norm(torque, max_torque)
             extra[d:d + 6] = wrench

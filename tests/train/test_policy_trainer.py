@@ -4,41 +4,28 @@ checkpoints and --resume."""
 from __future__ import annotations
 
 import csv
-import shutil
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("torch")
 
-import embodied_pose  # noqa: E402
 from embodied_pose.dataset.episodes import EpisodeConfig, generate_episodes  # noqa: E402
-from embodied_pose.dataset.library import MotionLibrary, build_library  # noqa: E402
 from embodied_pose.parallel import ExecutorConfig  # noqa: E402
 from embodied_pose.policy.network import PolicyWeights  # noqa: E402
 from embodied_pose.train.policy_trainer import LOG_FIELDS, TrainPolicyConfig, chunk_index, train_policy  # noqa: E402
 from embodied_pose.train.rollouts import RolloutConfig, rollout  # noqa: E402
 from tests.policy.test_learned import random_weights  # noqa: E402
 
-WALK = Path(embodied_pose.__file__).parent / "data" / "mocap" / "cmu_02_01_walk.bvh"
 TINY = TrainPolicyConfig(iterations=1, warmup_episodes=3, warmup_epochs=2, episodes_per_iteration=2, epochs=2,
                          chunk=12, burn_in=4, batch_size=4,
                          episodes=EpisodeConfig(frames=24))
 
 
 @pytest.fixture(scope="module")
-def library(tmp_path_factory):
-    root = tmp_path_factory.mktemp("mocap")
-    (root / "mine").mkdir()
-    for name in ("anna_walk.bvh", "ben_walk.bvh", "cleo_walk.bvh", "dan_walk.bvh"):
-        shutil.copy(WALK, root / "mine" / name)
-    lib = tmp_path_factory.mktemp("lib")
-    build_library([root / "mine"], lib, executor=ExecutorConfig(workers=1), progress=False)
-    library = MotionLibrary(lib)
-    assert library.clips("train")
-    return library
+def library(walk_library):
+    return walk_library
 
 
 def test_chunks_cover_every_frame_once_with_a_loss():
