@@ -140,6 +140,7 @@ class LearnedController:
         self.config = self.base.config
         self._previous_target: np.ndarray | None = None
         self._body: Body | None = None
+        self._model = None
         self._body_part = np.zeros(26)
 
     def reset(self) -> None:
@@ -149,8 +150,9 @@ class LearnedController:
     def act(self, sim: Simulation, target: np.ndarray, body: Body) -> ControlInfo:
         """Advance `sim` by one frame towards target (75,) (see `ModelBasedController.act`)."""
         target = check_pose(target, "target")
-        if body is not self._body:
-            self._body, self._body_part = body, body_features(body)
+        if body is not self._body or sim.model is not self._model:  # a new body or simulation: no previous frame
+            self._body, self._model, self._body_part = body, sim.model, body_features(body)
+            self._previous_target = None
         target_qpos = pose_to_qpos(target, sim.indices)
         previous = self._previous_target if self._previous_target is not None else sim.data.qpos.copy()
         observation = controller_observation(sim, target_qpos, previous, self._body_part)

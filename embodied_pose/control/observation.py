@@ -19,7 +19,7 @@ Layout (`OBSERVATION_DIM` = 331 numbers):
 | target pelvis orientation relative to the current one (6D) | 6 |
 | target pelvis velocity (heading frame, m/s) | 3 |
 | body: height / 1.75 - 1, mass / 70 - 1, the 24 segment scales - 1 | 26 |
-| floor contact of the left ankle, right ankle, left foot, right foot (0 / 1) | 4 |
+| contact (floor or furniture) of the left ankle, right ankle, left foot, right foot (0 / 1) | 4 |
 """
 
 from __future__ import annotations
@@ -69,7 +69,8 @@ def controller_observation(sim: Simulation, target_qpos: np.ndarray, previous_ta
     """The observation of one frame (see the module docstring for the layout).
 
     sim: the simulation at the start of the frame; target_qpos / previous_target_qpos: (nq,) the frame's target
-    and the previous frame's (the same on the first frame after a reset); body_part: (26,) `body_features`.
+    and the previous frame's (on the first frame after a reset: the simulation's own qpos, as the model-based
+    controller's target velocity takes it); body_part: (26,) `body_features`.
     -> (331,) float32
     """
     idx = sim.indices
@@ -85,7 +86,7 @@ def controller_observation(sim: Simulation, target_qpos: np.ndarray, previous_ta
     fps = sim.fps
     target_velocity = _wrap(target_qpos[hq] - previous_target_qpos[hq]) * fps
     root_velocity = (target_qpos[r:r + 3] - previous_target_qpos[r:r + 3]) * fps
-    contacts = sim.contacts().floor[list(CONTACT_JOINTS)].astype(float)
+    contacts = sim.contacts().touching[list(CONTACT_JOINTS)].astype(float)
     return np.concatenate([
         [qpos[r + 2]],
         local[:, :2].T.ravel(),

@@ -63,7 +63,8 @@ class ImitationConfig:
 @dataclass(frozen=True, eq=False)
 class ReferenceClip:
     """One clip prepared for imitation: id, body, fps, pose (T, 75), qpos (T, nq), joints (T, 24, 3),
-    hinge_velocity (T, 69) (finite differences, the last repeated)."""
+    hinge_velocity (T, 69) (backward differences q_t - q_{t-1}, as the controller's target velocity; the
+    first repeated)."""
 
     id: str
     body: Body
@@ -84,8 +85,8 @@ def reference_clip(clip_id: str, pose: np.ndarray, body: Body, fps: float, sim: 
     qpos = pose_to_qpos(pose, idx)
     hinges = qpos[:, idx.hinge_qpos.ravel()]
     velocity = np.empty_like(hinges)
-    velocity[:-1] = _wrap(np.diff(hinges, axis=0)) * fps
-    velocity[-1] = velocity[-2]
+    velocity[1:] = _wrap(np.diff(hinges, axis=0)) * fps
+    velocity[0] = velocity[1]
     return ReferenceClip(clip_id, body, fps, pose, qpos, joint_positions(body, pose), velocity)
 
 
@@ -162,6 +163,8 @@ class ImitationEnv(gym.Env):
                                                                                           p=self._probabilities))
         clip, sim, body_part = self._prepared(index)
         start = int(options["frame"]) if "frame" in options else int(self.np_random.integers(0, len(clip.pose) - 1))
+        if not 0 <= start <= len(clip.pose) - 2:
+            raise ValueError(f"reset option frame {start}: clip {clip.id} starts at 0 to {len(clip.pose) - 2}")
         sim.reset(clip.pose[start], previous_pose=clip.pose[start - 1] if start > 0 else None)
         self.controller.reset()
         self._clip, self._sim, self._body_part, self._index = clip, sim, body_part, index

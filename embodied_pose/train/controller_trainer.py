@@ -48,16 +48,16 @@ class TrainControllerConfig:
 
     total_steps: int = 2_000_000
     n_envs: int = 2
-    n_steps: int = 1024
-    batch_size: int = 512
-    n_epochs: int = 5
+    n_steps: int = 2048
+    batch_size: int = 1024
+    n_epochs: int = 10
     learning_rate: float = 3e-4
     gamma: float = 0.95
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     max_grad_norm: float = 0.5
-    target_kl: float = 0.03
-    log_std_init: float = -1.6
+    target_kl: float = 0.05
+    log_std_init: float = -0.7
     hidden: tuple[int, ...] = (256, 256)
     seed: int = 0
     checkpoint_every_s: float = 300.0
@@ -101,7 +101,8 @@ def export_weights(model: PPO, normalise: VecNormalize, config: TrainControllerC
     for i, layer in enumerate(layers):
         arrays[f"w{i}"] = layer.weight.detach().cpu().numpy().astype(np.float32)
         arrays[f"b{i}"] = layer.bias.detach().cpu().numpy().astype(np.float32)
-    architecture = ControllerArchitecture(hidden=tuple(config.hidden), observation_clip=float(normalise.clip_obs))
+    architecture = ControllerArchitecture(hidden=tuple(layer.out_features for layer in layers[:-1]),
+                                          observation_clip=float(normalise.clip_obs))
     return ControllerWeights(architecture, config.imitation.scale, arrays, training)
 
 
@@ -132,8 +133,9 @@ class _TrainingCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
-            self.errors.append(info.get("joint_error", 0.0))
-            self.forces.append(info.get("residual_force", 0.0))
+            if "joint_error" in info:  # not after a simulation blow-up
+                self.errors.append(info["joint_error"])
+                self.forces.append(info["residual_force"])
             if "success" in info:
                 self.sampler.record(int(info["clip"]), bool(info["success"]))
                 self.successes.append(bool(info["success"]))
@@ -182,7 +184,7 @@ class _TrainingCallback(BaseCallback):
             "policy_loss": values.get("train/policy_gradient_loss", float("nan")),
             "value_loss": values.get("train/value_loss", float("nan")),
             "approx_kl": values.get("train/approx_kl", float("nan")),
-            "entropy": values.get("train/entropy_loss", float("nan")),
+            "entropy": -values.get("train/entropy_loss", float("nan")),
             "std": values.get("train/std", float("nan")),
             "steps_per_s": steps / seconds,
             "wall_s": self.wall0 + time.monotonic() - self.clock0,
@@ -212,11 +214,12 @@ def save_checkpoint(out: Path, model: PPO, sampler: HardNegativeSampler, config:
     tmp_norm = out / "vecnormalize.tmp.pkl"
     normalise.save(str(tmp_norm))
     tmp_norm.replace(out / "vecnormalize.pkl")
-    write_json_atomic(out / "sampler.json", {"rollout": rollout, "steps": int(model.num_timesteps),
-                                             "history": sampler.state()})
     training = {"steps": int(model.num_timesteps), "rollouts": rollout, "config": _config_dict(config),
                 "algorithm": "PPO (stable-baselines3)"}
     write_npz_atomic(out / "controller.npz", export_weights(model, normalise, config, training).to_arrays())
+    # last: its step count says which checkpoint the other files belong to
+    write_json_atomic(out / "sampler.json", {"rollout": rollout, "steps": int(model.num_timesteps),
+                                             "history": sampler.state()})
 
 
 def _ppo_numbers(config: TrainControllerConfig) -> dict[str, Any]:
@@ -265,8 +268,12 @@ def train_controller(library: str | Path, out: str | Path, config: TrainControll
     rollout, wall0 = 0, 0.0
     if resume:
         venv = VecNormalize.load(str(out / "vecnormalize.pkl"), venv)
-        model = PPO.load(checkpoint, env=venv, device="cpu")
         state = json.loads((out / "sampler.json").read_text())
+        # a new seed per resumption: the environments and the action noise do not replay the run's start
+        model = PPO.load(checkpoint, env=venv, device="cpu", seed=config.seed + int(state["rollout"]))
+        if int(state["steps"]) != model.num_timesteps:
+            raise ValueError(f"{out}: checkpoint.zip is at step {model.num_timesteps}, sampler.json at "
+                             f"{state['steps']} (a save was interrupted); restore one or start afresh")
         sampler.load_state(state["history"])
         rollout = int(state["rollout"])
         _truncate_log(out / "log.csv", rollout)
@@ -275,7 +282,8 @@ def train_controller(library: str | Path, out: str | Path, config: TrainControll
         (out / "log.csv").unlink(missing_ok=True)
         venv = VecNormalize.load(str(Path(start_from) / "vecnormalize.pkl"), venv)
         venv.gamma = config.gamma
-        model = PPO.load(Path(start_from) / "checkpoint.zip", env=venv, device="cpu", **_ppo_numbers(config))
+        model = PPO.load(Path(start_from) / "checkpoint.zip", env=venv, device="cpu", seed=config.seed,
+                         **_ppo_numbers(config))
         model.num_timesteps = 0
     else:
         (out / "log.csv").unlink(missing_ok=True)
@@ -292,6 +300,7 @@ def train_controller(library: str | Path, out: str | Path, config: TrainControll
         progress = _NoProgress()
     progress.update(int(model.num_timesteps))
     callback = _TrainingCallback(out, config, sampler, rollout, progress, wall0)
+    venv.env_method("set_clip_probabilities", sampler.probabilities())  # before learn's first reset
     t0 = time.monotonic()
     try:
         if remaining > 0:

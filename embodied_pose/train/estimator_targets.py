@@ -49,9 +49,8 @@ class TargetSetConfig:
 
 
 def pieces(broken: np.ndarray, min_frames: int) -> list[tuple[int, int]]:
-    """[start, stop) runs of frames between broken ones (a broken frame begins a new piece), at least
-    min_frames long. broken: (T,) bool"""
-    starts = [0, *np.flatnonzero(broken).tolist()]
+    """[start, stop) runs of frames between broken ones, at least min_frames long. broken: (T,) bool"""
+    starts = [0, *(np.flatnonzero(broken) + 1).tolist()]
     stops = [*np.flatnonzero(broken).tolist(), len(broken)]
     return [(a, b) for a, b in zip(starts, stops, strict=True) if b - a >= min_frames]
 

@@ -22,7 +22,7 @@ from embodied_pose.train.estimator_targets import (
 def test_pieces_are_cut_at_broken_frames():
     broken = np.zeros(100, bool)
     broken[[40, 45]] = True
-    assert pieces(broken, 10) == [(0, 40), (45, 100)]  # 40..45 is too short
+    assert pieces(broken, 10) == [(0, 40), (46, 100)]  # 41..45 is too short
     assert pieces(np.zeros(5, bool), 10) == []
 
 
