@@ -119,6 +119,11 @@ def test_environments_as_ray_actors(walk_library, ray_address):
         venv.close()
 
 
+def test_training_on_ray_actors(walk_library, ray_address, tmp_path):
+    summary = train_controller(walk_library.path, tmp_path / "ray", replace(TINY, n_envs=2), ray_address=ray_address)
+    assert summary["steps"] >= 128 and (tmp_path / "ray" / "controller.npz").is_file()
+
+
 def test_train_controller_cli(walk_library, tmp_path):
     out = tmp_path / "cli"
     result = CliRunner().invoke(main, ["train", "controller", "--library", str(walk_library.path), "--out", str(out),
