@@ -761,6 +761,9 @@ def train_tcn_cmd(episodes_dir: str, validation_dir: str, out_dir: str, epochs: 
               help="Environment steps (video frames) in all (a resumed run goes on to this number).")
 @click.option("--envs", "n_envs", type=click.IntRange(min=1), default=2, show_default=True,
               help="Environments, each in its own worker process (or Ray actor).")
+@click.option("--action", type=click.Choice(["gains", "offsets"]), default="gains", show_default=True,
+              help="What the policy corrects: each joint's PD gains or its hinge targets (both: and the residual "
+                   "wrench).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--checkpoint-every", "checkpoint_every_s", type=click.FloatRange(min=1.0), default=300.0,
               show_default=True, help="Seconds between checkpoints.")
@@ -773,7 +776,7 @@ def train_tcn_cmd(episodes_dir: str, validation_dir: str, out_dir: str, epochs: 
 @click.option("--ray-address", help="Run the environments as Ray actors on a cluster: 'auto' or HOST:PORT "
                                     "(the [scale] extra).")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), help="Write the last rollout's figures as JSON.")
-def train_controller_cmd(library: str, out_dir: str, total_steps: int, n_envs: int, seed: int,
+def train_controller_cmd(library: str, out_dir: str, total_steps: int, n_envs: int, action: str, seed: int,
                          checkpoint_every_s: float, resume: bool, targets_dir: str | None, start_from: str | None,
                          ray_address: str | None, json_out: str | None) -> None:
     """PPO training of the learned humanoid controller (a correction of the model-based one) by imitation."""
@@ -790,8 +793,9 @@ def train_controller_cmd(library: str, out_dir: str, total_steps: int, n_envs: i
     from embodied_pose.dataset.library import LibraryError
     from embodied_pose.train.controller_trainer import TrainControllerConfig, train_controller
 
-    config = replace(TrainControllerConfig(), total_steps=total_steps, n_envs=n_envs, seed=seed,
-                     checkpoint_every_s=checkpoint_every_s)
+    base = TrainControllerConfig()
+    config = replace(base, total_steps=total_steps, n_envs=n_envs, seed=seed, checkpoint_every_s=checkpoint_every_s,
+                     imitation=replace(base.imitation, action=action))
     try:
         with tqdm(total=total_steps, unit="step", desc="train controller", dynamic_ncols=True) as bar:
             summary = train_controller(library, out_dir, config, resume=resume, ray_address=ray_address,

@@ -93,13 +93,15 @@ class ControlCorrection:
     """A learned controller's correction of `ModelBasedController` for one frame (zero: no change).
 
     hinge_offset: (23, 3) rad added to every substep's hinge targets (axis order, as
-    `HumanoidIndices.hinge_qpos`), not to the target velocity; force: (3,) N (world) and torque: (3,) N m
-    (pelvis body frame) added to the residual wrench before its bounds clip it.
+    `HumanoidIndices.hinge_qpos`), not to the target velocity, or None; force: (3,) N (world) and torque: (3,)
+    N m (pelvis body frame) added to the residual wrench before its bounds clip it; gain_scale: (23,) factors on
+    the PD gains (kp and kd) of each joint's three hinges, or None.
     """
 
-    hinge_offset: np.ndarray
+    hinge_offset: np.ndarray | None
     force: np.ndarray
     torque: np.ndarray
+    gain_scale: np.ndarray | None = None
 
 
 @runtime_checkable
@@ -471,8 +473,14 @@ class ModelBasedController:
         tv = self._frame_targets(sim, s, target_qpos)
         supported = self._support_jacobian(sim, s, target_qpos)
         extra_force = extra_torque = None
+        kp, kd = s.kp, s.kd
         if correction is not None:
-            s.targets[:, idx.hinge_qpos] += correction.hinge_offset
+            if correction.hinge_offset is not None:
+                s.targets[:, idx.hinge_qpos] += correction.hinge_offset
+            if correction.gain_scale is not None:
+                kp, kd = kp.copy(), kd.copy()
+                kp[idx.hinge_dof] *= correction.gain_scale[:, None]
+                kd[idx.hinge_dof] *= correction.gain_scale[:, None]
             extra_force, extra_torque = correction.force, correction.torque
 
         d = idx.root_dof
@@ -486,7 +494,7 @@ class ModelBasedController:
         w_target = root_tv[3:]
         root_kp, root_kd = s.root_kp, s.root_kd
         err, extra, ws, jbar, weight = s.err, s.extra, s.workspace, s.support_jac, s.weight
-        kp, kd, dt, implicit = s.kp, s.kd, sim.timestep, c.implicit_spring
+        dt, implicit = sim.timestep, c.implicit_spring
         mu, max_support, max_force, max_torque = c.support_friction, s.max_support, s.max_force, s.max_torque
         targets, qvel = s.targets, data.qvel
         push = np.zeros(3)

@@ -24,7 +24,7 @@ from embodied_pose.control.controller import (
     ControllerConfig,
     ModelBasedController,
 )
-from embodied_pose.control.observation import ACTION_DIM, OBSERVATION_DIM, body_features, controller_observation
+from embodied_pose.control.observation import ACTION_DIMS, OBSERVATION_DIM, body_features, controller_observation
 from embodied_pose.control.simulation import Simulation
 from embodied_pose.humanoid.qpos import pose_to_qpos
 from embodied_pose.weights_file import check_header, checked_arrays, file_arrays, json_field, read_npz
@@ -42,21 +42,25 @@ class ControllerWeightsError(ValueError):
 
 @dataclass(frozen=True)
 class ActionScale:
-    """What an action of 1 means: hinge (rad added to the hinge targets), force (fraction of the body weight
-    m g), torque (fraction of m g h, h the body height); the same bounds as the residual's keep it in scale."""
+    """What an action of 1 means: hinge (rad added to the hinge targets), gain (log of the factor on a joint's PD
+    gains: 0.5 is x0.61 to x1.65), force (fraction of the body weight m g), torque (fraction of m g h, h the
+    body height)."""
 
     hinge: float = 0.1
+    gain: float = 0.5
     force: float = 0.1
     torque: float = 0.1
 
 
 @dataclass(frozen=True)
 class ControllerArchitecture:
-    """observation_dim, action_dim: `observation`'s sizes; hidden: the tanh layers' widths; observation_clip:
-    the normalised observation is clipped to +-this (SB3's VecNormalize)."""
+    """observation_dim, action_dim: `observation`'s sizes; action: what the action corrects ("offsets" of the
+    hinge targets or "gains" of the joints, each with the residual wrench; `ACTION_DIMS`); hidden: the tanh
+    layers' widths; observation_clip: the normalised observation is clipped to +-this (SB3's VecNormalize)."""
 
     observation_dim: int = OBSERVATION_DIM
-    action_dim: int = ACTION_DIM
+    action_dim: int = ACTION_DIMS["offsets"]
+    action: str = "offsets"
     hidden: tuple[int, ...] = (256, 256)
     observation_clip: float = 10.0
 
@@ -93,11 +97,15 @@ class ControllerWeights:
             scale = ActionScale(**scale_fields)
         except TypeError as exc:
             raise ControllerWeightsError(f"{source}: field 'architecture' is unreadable ({exc})") from None
-        for name in ("observation_dim", "action_dim"):
-            if getattr(architecture, name) != getattr(ControllerArchitecture(), name):
+        if architecture.action not in ACTION_DIMS:
+            raise ControllerWeightsError(f"{source}: field 'architecture.action' is {architecture.action!r}, not one "
+                                         f"of {', '.join(ACTION_DIMS)}")
+        expected = {"observation_dim": OBSERVATION_DIM, "action_dim": ACTION_DIMS[architecture.action]}
+        for name, value in expected.items():
+            if getattr(architecture, name) != value:
                 raise ControllerWeightsError(
                     f"{source}: field 'architecture.{name}' is {getattr(architecture, name)}, this code's controller "
-                    f"uses {getattr(ControllerArchitecture(), name)} (weights made for another observation or action)")
+                    f"uses {value} (weights made for another observation or action)")
         arrays = checked_arrays(content, architecture.array_shapes(), source, ControllerWeightsError)
         if np.any(arrays["obs_var"] < 0):
             raise ControllerWeightsError(f"{source}: field 'obs_var' has negative entries")
@@ -112,7 +120,7 @@ class ControllerWeights:
 
 
 def policy_mean(weights: ControllerWeights, observation: np.ndarray) -> np.ndarray:
-    """The network's mean action for a raw observation (331,), clipped to [-1, 1]. -> (75,) float64"""
+    """The network's mean action for a raw observation (331,), clipped to [-1, 1]. -> (action_dim,) float64"""
     a, arch = weights.arrays, weights.architecture
     x = (np.asarray(observation, dtype=np.float32) - a["obs_mean"]) / np.sqrt(a["obs_var"] + 1e-8)
     x = np.clip(x, -arch.observation_clip, arch.observation_clip)
@@ -122,10 +130,15 @@ def policy_mean(weights: ControllerWeights, observation: np.ndarray) -> np.ndarr
     return np.clip(a[f"w{n}"] @ x + a[f"b{n}"], -1.0, 1.0).astype(np.float64)
 
 
-def correction_of(action: np.ndarray, scale: ActionScale, weight: float, height: float) -> ControlCorrection:
-    """An action (75,) in [-1, 1] -> the correction: hinge offsets (23, 3) rad, force (3,) N, torque (3,) N m.
-    weight: m g (N); height: the body's height (m)."""
+def correction_of(action: np.ndarray, scale: ActionScale, weight: float, height: float,
+                  kind: str = "offsets") -> ControlCorrection:
+    """An action in [-1, 1] of `kind` (`ACTION_DIMS`) -> the correction: hinge offsets (23, 3) rad or gain factors
+    (23,), force (3,) N, torque (3,) N m. weight: m g (N); height: the body's height (m)."""
     action = np.asarray(action, dtype=float)
+    if kind == "gains":
+        return ControlCorrection(hinge_offset=None, force=scale.force * weight * action[23:26],
+                                 torque=scale.torque * weight * height * action[26:29],
+                                 gain_scale=np.exp(scale.gain * action[:23]))
     return ControlCorrection(hinge_offset=scale.hinge * action[:69].reshape(23, 3),
                              force=scale.force * weight * action[69:72],
                              torque=scale.torque * weight * height * action[72:75])
@@ -157,7 +170,7 @@ class LearnedController:
         previous = self._previous_target if self._previous_target is not None else sim.data.qpos.copy()
         observation = controller_observation(sim, target_qpos, previous, self._body_part)
         correction = correction_of(policy_mean(self.weights, observation), self.weights.scale, sim.weight,
-                                   body.height)
+                                   body.height, self.weights.architecture.action)
         info = self.base.act(sim, target, body, correction, target_qpos)
         self._previous_target = target_qpos
         return info

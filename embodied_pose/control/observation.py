@@ -31,8 +31,9 @@ from embodied_pose.body.skeleton import Body
 from embodied_pose.control.simulation import Simulation
 
 OBSERVATION_DIM = 331
-#: hinge offsets (23 x 3) + residual force (3) + residual torque (3)
-ACTION_DIM = 75
+#: the action's size per kind: "offsets": hinge-target offsets (23 x 3) + residual force (3) + residual torque
+#: (3); "gains": a PD-gain factor per joint (23) + residual force (3) + residual torque (3)
+ACTION_DIMS = {"offsets": 75, "gains": 29}
 #: SMPL joints whose floor contact the controller sees: left / right ankle, left / right foot
 CONTACT_JOINTS = (7, 8, 10, 11)
 #: velocities are divided by this to be of order one

@@ -30,7 +30,7 @@ from embodied_pose.body.kinematics import joint_positions
 from embodied_pose.body.skeleton import Body
 from embodied_pose.control.controller import ControllerConfig, ModelBasedController
 from embodied_pose.control.learned import ActionScale, correction_of
-from embodied_pose.control.observation import ACTION_DIM, OBSERVATION_DIM, body_features, controller_observation
+from embodied_pose.control.observation import ACTION_DIMS, OBSERVATION_DIM, body_features, controller_observation
 from embodied_pose.control.simulation import Simulation, SimulationError
 from embodied_pose.dataset.library import MotionLibrary
 from embodied_pose.humanoid.qpos import pose_to_qpos
@@ -41,7 +41,8 @@ from embodied_pose.train.estimator_targets import load_target_clip, read_target_
 
 @dataclass(frozen=True)
 class ImitationConfig:
-    """The episode and reward (see the module docstring); scale: what an action of 1 means."""
+    """The episode and reward (see the module docstring); action: what the action corrects (`ACTION_DIMS`);
+    scale: what an action of 1 means."""
 
     max_frames: int = 300
     fail_distance: float = 0.3
@@ -56,8 +57,13 @@ class ImitationConfig:
     k_root: float = 100.0
     scene: str = "empty"
     physics_hz: float = 450.0
+    action: str = "offsets"
     scale: ActionScale = ActionScale()
     controller: ControllerConfig = ControllerConfig()
+
+    def __post_init__(self) -> None:
+        if self.action not in ACTION_DIMS:
+            raise ValueError(f"ImitationConfig.action must be one of {', '.join(ACTION_DIMS)}, got {self.action!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +126,7 @@ class ImitationEnv(gym.Env):
         self.entries = entries
         self.clip_ids = [e["id"] for e in entries]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBSERVATION_DIM,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIMS[self.config.action],), np.float32)
         self._probabilities = np.full(len(entries), 1.0 / len(entries))
         self._clips: dict[int, tuple[ReferenceClip, Simulation, np.ndarray]] = {}
         self.controller = ModelBasedController(self.config.controller)
@@ -179,7 +185,7 @@ class ImitationEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         c, clip, sim = self.config, self._clip, self._sim
         t = self._frame + 1
-        correction = correction_of(np.clip(action, -1.0, 1.0), c.scale, sim.weight, clip.body.height)
+        correction = correction_of(np.clip(action, -1.0, 1.0), c.scale, sim.weight, clip.body.height, c.action)
         try:
             info = self.controller.act(sim, clip.pose[t], clip.body, correction, clip.qpos[t])
         except SimulationError:

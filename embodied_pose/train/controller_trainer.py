@@ -102,6 +102,7 @@ def export_weights(model: PPO, normalise: VecNormalize, config: TrainControllerC
         arrays[f"w{i}"] = layer.weight.detach().cpu().numpy().astype(np.float32)
         arrays[f"b{i}"] = layer.bias.detach().cpu().numpy().astype(np.float32)
     architecture = ControllerArchitecture(hidden=tuple(layer.out_features for layer in layers[:-1]),
+                                          action_dim=layers[-1].out_features, action=config.imitation.action,
                                           observation_clip=float(normalise.clip_obs))
     return ControllerWeights(architecture, config.imitation.scale, arrays, training)
 

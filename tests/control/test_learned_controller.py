@@ -93,6 +93,26 @@ def test_a_hinge_offset_moves_the_joint_and_a_force_moves_the_body(walk):
     assert results["push"][root] - results["none"][root] > 0.02  # 0.3 m g against the soft root PD: ~3 cm
 
 
+def test_gain_factors_of_one_are_the_model_based_controller_and_stiffer_gains_track_closer(walk):
+    plain = follow(ModelBasedController(), walk)
+    errors = {}
+    for factor in (1.0, 1.5):
+        correction = ControlCorrection(None, np.zeros(3), np.zeros(3), gain_scale=np.full(23, factor))
+
+        class Scaled(ModelBasedController):
+            def act(self, sim, target, body, correction=correction):
+                return super().act(sim, target, body, correction)
+
+        qpos = follow(Scaled(), walk)
+        if factor == 1.0:
+            np.testing.assert_array_equal(qpos, plain)
+        errors[factor] = qpos
+    assert not np.array_equal(errors[1.5], plain)
+    gains = correction_of(np.r_[np.ones(23), np.zeros(6)], ActionScale(gain=0.5), weight=700.0, height=1.8,
+                          kind="gains")
+    assert gains.hinge_offset is None and np.allclose(gains.gain_scale, np.exp(0.5))
+
+
 def test_the_observation_does_not_depend_on_the_walking_direction(walk):
     obs = []
     for yaw in (0.0, 1.3):
