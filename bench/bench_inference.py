@@ -69,7 +69,8 @@ def main() -> None:
 
     def learned_part(i: int) -> None:
         observation = controller_observation(sim, qpos, qpos, body_part)
-        correction_of(policy_mean(weights, observation), weights.scale, sim.weight, body.height)
+        correction_of(policy_mean(weights, observation), weights.scale, sim.weight, body.height,
+                      weights.architecture.action)
 
     figures["controller_ms"] = per_frame_ms(learned_part, args.frames)
     print(f"per frame, one core: policy {figures['policy_ms']:.3f} ms, TCN {figures['tcn_ms']:.3f} ms, "

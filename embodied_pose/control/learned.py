@@ -135,6 +135,8 @@ def correction_of(action: np.ndarray, scale: ActionScale, weight: float, height:
     """An action in [-1, 1] of `kind` (`ACTION_DIMS`) -> the correction: hinge offsets (23, 3) rad or gain factors
     (23,), force (3,) N, torque (3,) N m. weight: m g (N); height: the body's height (m)."""
     action = np.asarray(action, dtype=float)
+    if action.shape != (ACTION_DIMS[kind],):
+        raise ValueError(f"a {kind!r} action has {ACTION_DIMS[kind]} numbers, got shape {action.shape}")
     if kind == "gains":
         return ControlCorrection(hinge_offset=None, force=scale.force * weight * action[23:26],
                                  torque=scale.torque * weight * height * action[26:29],
