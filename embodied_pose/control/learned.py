@@ -177,9 +177,6 @@ class LearnedController:
         self._previous_target = target_qpos
         return info
 
-    def limits(self, sim: Simulation) -> tuple[float, float]:
-        return self.base.limits(sim)
-
 
 def shipped_weights_path() -> Path:
     """The packaged weights file (embodied_pose/data/controller/humanoid_controller.npz)."""

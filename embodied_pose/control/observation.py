@@ -29,6 +29,7 @@ import numpy as np
 
 from embodied_pose.body.skeleton import Body
 from embodied_pose.control.simulation import Simulation
+from embodied_pose.humanoid.qpos import wrap_angle
 
 OBSERVATION_DIM = 331
 #: the action's size per kind: "offsets": hinge-target offsets (23 x 3) + residual force (3) + residual torque
@@ -53,10 +54,6 @@ def _heading_rotation(pelvis: np.ndarray) -> np.ndarray:
     yaw = np.arctan2(pelvis[1, 0], pelvis[0, 0])
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _quat_matrix(q: np.ndarray) -> np.ndarray:
@@ -85,7 +82,7 @@ def controller_observation(sim: Simulation, target_qpos: np.ndarray, previous_ta
     local = heading @ pelvis
     relative = pelvis.T @ target_pelvis
     fps = sim.fps
-    target_velocity = _wrap(target_qpos[hq] - previous_target_qpos[hq]) * fps
+    target_velocity = wrap_angle(target_qpos[hq] - previous_target_qpos[hq]) * fps
     root_velocity = (target_qpos[r:r + 3] - previous_target_qpos[r:r + 3]) * fps
     contacts = sim.contacts().touching[list(CONTACT_JOINTS)].astype(float)
     return np.concatenate([
@@ -95,7 +92,7 @@ def controller_observation(sim: Simulation, target_qpos: np.ndarray, previous_ta
         heading @ qvel[d:d + 3] / VELOCITY_SCALE,
         qvel[d + 3:d + 6] / VELOCITY_SCALE,
         qvel[hd] / VELOCITY_SCALE,
-        _wrap(target_qpos[hq] - qpos[hq]),
+        wrap_angle(target_qpos[hq] - qpos[hq]),
         target_velocity / VELOCITY_SCALE,
         heading @ (target_qpos[r:r + 3] - qpos[r:r + 3]),
         relative[:, :2].T.ravel(),

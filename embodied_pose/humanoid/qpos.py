@@ -139,7 +139,7 @@ def qpos_to_pose(qpos: np.ndarray, indices: HumanoidIndices) -> np.ndarray:
     return pose
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angles wrapped into [-pi, pi). (...) -> (...)"""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -157,7 +157,7 @@ def poses_to_qvel(pose_a: np.ndarray, pose_b: np.ndarray, dt: float, indices: Hu
     qa, qb = pose_to_qpos(pose_a, indices), pose_to_qpos(pose_b, indices)
     batch = np.broadcast_shapes(qa.shape, qb.shape)[:-1]
     qvel = np.zeros(batch + (indices.nv,))
-    qvel[..., indices.hinge_dof] = _wrap(qb[..., indices.hinge_qpos] - qa[..., indices.hinge_qpos]) / dt
+    qvel[..., indices.hinge_dof] = wrap_angle(qb[..., indices.hinge_qpos] - qa[..., indices.hinge_qpos]) / dt
     if indices.has_root:
         d = indices.root_dof
         qvel[..., d:d + 3] = (pose_b[..., 0:3] - pose_a[..., 0:3]) / dt

@@ -33,7 +33,7 @@ from embodied_pose.control.learned import ActionScale, correction_of
 from embodied_pose.control.observation import ACTION_DIMS, OBSERVATION_DIM, body_features, controller_observation
 from embodied_pose.control.simulation import Simulation, SimulationError
 from embodied_pose.dataset.library import MotionLibrary
-from embodied_pose.humanoid.qpos import pose_to_qpos
+from embodied_pose.humanoid.qpos import pose_to_qpos, wrap_angle
 from embodied_pose.scene import builtin_scene
 from embodied_pose.scene.io import scene_from_dict
 from embodied_pose.train.estimator_targets import load_target_clip, read_target_set
@@ -81,17 +81,13 @@ class ReferenceClip:
     hinge_velocity: np.ndarray
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def reference_clip(clip_id: str, pose: np.ndarray, body: Body, fps: float, sim: Simulation) -> ReferenceClip:
     """Everything an episode compares with, computed once per clip. pose: (T, 75), T >= 2."""
     idx = sim.indices
     qpos = pose_to_qpos(pose, idx)
     hinges = qpos[:, idx.hinge_qpos.ravel()]
     velocity = np.empty_like(hinges)
-    velocity[1:] = _wrap(np.diff(hinges, axis=0)) * fps
+    velocity[1:] = wrap_angle(np.diff(hinges, axis=0)) * fps
     velocity[0] = velocity[1]
     return ReferenceClip(clip_id, body, fps, pose, qpos, joint_positions(body, pose), velocity)
 
@@ -197,7 +193,7 @@ class ImitationEnv(gym.Env):
         distance = np.linalg.norm(joints - clip.joints[t], axis=-1)
         idx = sim.indices
         hq, hd = idx.hinge_qpos.ravel(), idx.hinge_dof.ravel()
-        pose_err = float(np.sum(_wrap(sim.data.qpos[hq] - clip.qpos[t, hq]) ** 2))
+        pose_err = float(np.sum(wrap_angle(sim.data.qpos[hq] - clip.qpos[t, hq]) ** 2))
         vel_err = float(np.sum((sim.data.qvel[hd] - clip.hinge_velocity[t]) ** 2))
         root_err = float(np.sum((joints[0] - clip.joints[t, 0]) ** 2))
         reward = (c.w_pose * np.exp(-c.k_pose * pose_err) + c.w_velocity * np.exp(-c.k_velocity * vel_err)

@@ -202,7 +202,6 @@ class _TrainingCallback(BaseCallback):
         self.progress.set_postfix(clips=f"{row['clip_success']:.2f}", success=f"{row['success']:.2f}",
                                   err_mm=f"{row['joint_error_mm']:.0f}",
                                   force=f"{row['residual_force']:.3f}", refresh=False)
-        self.wall = row["wall_s"]
 
 
 def save_checkpoint(out: Path, model: PPO, sampler: HardNegativeSampler, config: TrainControllerConfig,
